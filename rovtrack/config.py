@@ -1,0 +1,301 @@
+"""The scenario: one YAML file, validated into a frozen :class:`Scenario`.
+
+Every section is a small pydantic model defined beside the component it configures
+(``mpc.MpcConfig``, ``currents.CurrentConfig``, ...). Unknown keys, wrong types, wrong
+lengths and out-of-range values raise :class:`ConfigError`, which names the file, the dotted
+field path and what is allowed. A file may ``extends:`` another (a path relative to it);
+mappings are merged recursively, the child winning.
+"""
+
+from __future__ import annotations
+
+import copy
+import enum
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, Field, ValidationError, model_validator
+
+from rovtrack._types import STRICT, Vec6
+from rovtrack.allocation import AllocationConfig
+from rovtrack.currents import CurrentConfig, NoCurrent
+from rovtrack.estimator import EskfConfig, EstimatorConfig
+from rovtrack.mpc import MpcConfig
+from rovtrack.plant import Integrator
+from rovtrack.sensors import NoiseConfig
+from rovtrack.trajectories import TrajectoryConfig
+from rovtrack.vehicle import DynamicsForm, RovParams
+
+
+class SimConfig(BaseModel):
+    model_config = STRICT
+    duration: float = Field(gt=0, description="simulated time [s]; n = round(duration / dt) steps")
+    dt: float = Field(default=0.5, gt=0, description="control period T [s] (section 4: 0.5)")
+    divergence_error: float = Field(
+        default=1000.0, gt=0,
+        description="position-error norm [m] beyond which the run is declared diverged",
+    )
+
+    @property
+    def n_steps(self) -> int:
+        return max(1, int(round(self.duration / self.dt)))
+
+
+class PlantConfig(BaseModel):
+    model_config = STRICT
+    integrator: Integrator = Field(default=Integrator.rk4, description="truth integrator: euler | rk4")
+    substeps: int = Field(default=2, ge=1, le=1000, description="integrator sub-steps per control period")
+    dynamics: DynamicsForm = Field(
+        default=DynamicsForm.paper,
+        description="paper: M dnu/dt as in eq 5; fossen: M dnu_r/dt (adds M dnu_c/dt)",
+    )
+    restoring: bool = Field(
+        default=False, description="include restoring moments with Table 1's z_b (eq 17 says R = 0)"
+    )
+
+
+class InitialConfig(BaseModel):
+    model_config = STRICT
+    eta: Vec6 = Field(description="initial pose [x, y, z (m), phi, theta, psi (rad)]")
+    nu: Vec6 = Field(default=[0.0] * 6, description="initial velocity [u, v, w (m/s), p, q, r (rad/s)]")
+
+
+class MetricsConfig(BaseModel):
+    model_config = STRICT
+    t_start: float = Field(
+        default=0.0, ge=0, description="metrics window starts at this time [s] (PAPER_NOTES 18)"
+    )
+
+
+class Provenance(BaseModel):
+    """Where the settings come from: ``paper`` (section 4's literal settings), ``tuned``
+    (the paper's scenario with changed settings, ``changes`` says which), or ``custom``."""
+
+    model_config = STRICT
+    label: Literal["paper", "tuned", "custom"] = "custom"
+    changes: str = Field(default="", description="for tuned scenarios: what differs from the paper")
+
+    @model_validator(mode="after")
+    def _check(self) -> Provenance:
+        if self.label == "tuned" and not self.changes.strip():
+            raise ValueError("a tuned scenario must say in 'changes' what differs from the paper")
+        return self
+
+
+class Scenario(BaseModel):
+    """A whole closed-loop experiment."""
+
+    model_config = STRICT
+    name: str = Field(default="", description="scenario name (defaults to the file stem)")
+    description: str = Field(default="", description="free text")
+    provenance: Provenance = Field(default_factory=Provenance)
+    seed: int = Field(default=0, ge=0, description="seeds every random stream of the run")
+    sim: SimConfig
+    plant: PlantConfig = Field(default_factory=PlantConfig)
+    vehicle: RovParams = Field(default_factory=RovParams)
+    initial: InitialConfig
+    trajectory: TrajectoryConfig
+    current: CurrentConfig = Field(default_factory=NoCurrent)
+    noise: NoiseConfig = Field(default_factory=NoiseConfig)
+    estimator: EstimatorConfig = Field(default_factory=EskfConfig)
+    mpc: MpcConfig = Field(default_factory=MpcConfig)
+    allocation: AllocationConfig = Field(default_factory=AllocationConfig)
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+
+    def to_yaml(self) -> str:
+        """The resolved configuration (every default filled in) as YAML."""
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+
+class ConfigError(ValueError):
+    """Invalid scenario input; ``str()`` lists ``source: field: message`` lines."""
+
+    def __init__(self, source: str, problems: list[str]) -> None:
+        self.source = source
+        self.problems = problems
+        super().__init__("\n".join(f"{source}: {p}" for p in problems))
+
+
+def _allowed_keys(loc: tuple[Any, ...]) -> list[str] | None:
+    """Field names of the model reached by ``loc`` (for 'unknown key' messages)."""
+    model: Any = Scenario
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        fields = getattr(model, "model_fields", None)
+        if fields is None:
+            return None
+        if part in fields:
+            ann = fields[part].annotation
+            model = _model_of(ann, None)
+        else:  # a union tag, e.g. ('current', 'constant', ...)
+            model = _model_of(model, part)
+        if model is None:
+            return None
+    fields = getattr(model, "model_fields", None)
+    return sorted(fields) if fields else None
+
+
+def _model_of(ann: Any, tag: str | None) -> Any:
+    import typing
+
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    for arg in typing.get_args(ann):
+        if isinstance(arg, type) and issubclass(arg, BaseModel):
+            if tag is None:
+                return arg
+            kind = arg.model_fields.get("kind")
+            if kind is not None and kind.default == tag:
+                return arg
+        elif typing.get_args(arg):
+            found = _model_of(arg, tag)
+            if found is not None:
+                return found
+    return None
+
+
+def format_errors(err: ValidationError) -> list[str]:
+    out = []
+    for e in err.errors():
+        loc = tuple(e["loc"])
+        path = ".".join(str(p) for p in loc) or "<root>"
+        msg = e["msg"]
+        if e["type"] == "extra_forbidden":
+            allowed = _allowed_keys(loc[:-1])
+            msg = f"unknown key '{loc[-1]}'" + (f"; allowed: {', '.join(allowed)}" if allowed else "")
+        elif e["type"] == "missing":
+            msg = "required field is missing"
+        elif "input" in e and e["type"] not in ("union_tag_invalid",):
+            msg = f"{msg} (got {e['input']!r})"
+        out.append(f"{path}: {msg}")
+    return out
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        old = out.get(k)
+        # a section that switches to another ``kind`` starts from that kind's defaults
+        if isinstance(v, dict) and isinstance(old, dict) and v.get("kind", old.get("kind")) == old.get("kind"):
+            out[k] = _merge(old, v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+    src = str(path)
+    if path.resolve() in chain:
+        raise ConfigError(src, ["extends: circular reference"])
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(src, [f"cannot read file: {exc.strerror or exc}"]) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(src, [f"not valid YAML: {exc}"]) from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(src, ["<root>: the file must hold a mapping of keys"])
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if not isinstance(parent, str):
+        raise ConfigError(src, ["extends: must be a path (string) relative to this file"])
+    base = _read_yaml(path.parent / parent, (*chain, path.resolve()))
+    return _merge(base, data)
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """``'mpc.horizon=20'`` -> ``(['mpc', 'horizon'], 20)``; the value is parsed as YAML."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError("--set", [f"'{text}': expected dotted.key=value"])
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise ConfigError("--set", [f"{key}: value is not valid YAML: {exc}"]) from None
+    return key.strip().split("."), value
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    out = copy.deepcopy(data)
+    for text in overrides:
+        keys, value = parse_override(text)
+        node = out
+        for k in keys[:-1]:
+            nxt = node.get(k)
+            if not isinstance(nxt, dict):
+                nxt = {}
+                node[k] = nxt
+            node = nxt
+        if keys[-1] == "kind" and node.get("kind") != value:
+            node.clear()  # a new kind starts from its own defaults
+        node[keys[-1]] = value
+    return out
+
+
+def scenario_from_dict(data: dict[str, Any], source: str, default_name: str = "") -> Scenario:
+    data = dict(data)
+    if not data.get("name") and default_name:
+        data["name"] = default_name
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(source, format_errors(exc)) from None
+
+
+def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Read, merge (``extends``), override (``--set``) and validate a scenario file."""
+    path = Path(path)
+    data = _read_yaml(path)
+    source = str(path)
+    if overrides:
+        data = apply_overrides(data, overrides)
+        source += " (with --set " + ", ".join(overrides) + ")"
+    return scenario_from_dict(data, source, path.stem)
+
+
+def config_reference() -> str:
+    """A Markdown table of every config field: path, type, default, description."""
+    rows: list[str] = ["| field | default | description |", "|---|---|---|"]
+
+    def walk(model: type[BaseModel], prefix: str) -> None:
+        for name, f in model.model_fields.items():
+            path = f"{prefix}{name}"
+            sub = _model_of(f.annotation, None)
+            import typing
+
+            variants = [
+                a for a in typing.get_args(typing.get_args(f.annotation)[0] if typing.get_args(f.annotation) else f.annotation)
+                if isinstance(a, type) and issubclass(a, BaseModel)
+            ]
+            if len(variants) > 1:
+                for v in variants:
+                    tag = v.model_fields["kind"].default
+                    rows.append(f"| `{path}.kind: {tag}` | | {(v.__doc__ or '').strip().splitlines()[0]} |")
+                    walk_fields(v, f"{path}.", skip_kind=True, tag=tag)
+                continue
+            if sub is not None and name != "kind":
+                walk(sub, path + ".")
+                continue
+            default = f.get_default(call_default_factory=True)
+            if isinstance(default, enum.Enum):
+                default = default.value
+            dflt = "required" if f.is_required() else f"`{default}`"
+            rows.append(f"| `{path}` | {dflt} | {f.description or ''} |")
+
+    def walk_fields(model: type[BaseModel], prefix: str, skip_kind: bool, tag: str) -> None:
+        for name, f in model.model_fields.items():
+            if skip_kind and name == "kind":
+                continue
+            default = f.get_default(call_default_factory=True)
+            dflt = "required" if f.is_required() else f"`{default}`"
+            rows.append(f"| `{prefix}{name}` ({tag}) | {dflt} | {f.description or ''} |")
+
+    walk(Scenario, "")
+    return "\n".join(rows)

@@ -1,0 +1,176 @@
+"""State and current estimation, eqs 29-40 (the ESKF), behind one step interface.
+
+How each printed defect is resolved (PAPER_NOTES 5-8):
+
+* The extended state is ``z = [X (12); d (6)]`` (18). ``E_d`` is printed 12x6 but acts on
+  the 18-state: it is ``[0_12x6; I_6]``. The never-defined ``K_d`` is ``[I_6, 0_6x12]``.
+* Eqs 29-32 are a one-step *predictor* Kalman filter: with ``R = R0 / (1 + theta0)``::
+
+      U_k  = -A_d P K_d^T (K_d P K_d^T + R)^-1                                   (eq 31)
+      z+   = A_d z + B_d tau + E_d W_hat - U_k (y - K_d z)                       (eq 29)
+      P+   = (1+theta0)(A_d + U_k K_d) P (A_d + U_k K_d)^T + U_k R0 U_k^T + Q_w  (eq 32)
+
+  with ``Q_w = (1 + theta0)/theta0 Q_1 + Q_2`` (eqs 36-38). The controller at step k uses
+  ``z(k|k-1)``, the prediction made from the measurements up to ``k-1``.
+* The nominal disturbance ``d_bar`` of eq 40 is never defined, so ``W_hat = 0``.
+* ``q_k`` is printed with five entries for six states: six are used. ``Q_k = 6 diag(q_k)``
+  (eq 37, the printed factor) and ``Q_1 = blkdiag(0_12, 4 Q_k)`` (eq 36), both factors
+  config fields. With theta0 = 1e-6 that is a process variance of 2.4e4 per step on ``d``:
+  the literal filter re-identifies the current from scratch every step.
+* ``X_hat_0`` and ``P_0`` are not given: config fields ``x0`` and ``P0``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Protocol
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from rovtrack._types import STRICT, Array, Vec6, Vec18, arr
+from rovtrack.discrete import DiscreteModel
+
+_P0_DEFAULT = [0.09] * 3 + [0.04] * 3 + [0.01] * 6 + [0.09] * 3 + [0.0] * 3
+
+
+class EskfConfig(BaseModel):
+    """The extended-state Kalman filter of eqs 29-40; defaults are section 4's constants."""
+
+    model_config = STRICT
+    kind: Literal["eskf"] = "eskf"
+    R0: Vec6 = Field(default=[0.0009] * 6, description="diagonal of R0 (eq 31) [m^2, rad^2]")
+    theta0: float = Field(default=1e-6, gt=0, description="robustness weight theta_0 (eqs 31-32) [-]")
+    q_k: Vec6 = Field(default=[0.001] * 6, description="q_k of eqs 37, 39 [(m/s)^2]")
+    Q_k_factor: float = Field(default=6.0, ge=0, description="printed factor of eq 37, Q_k = f diag(q_k)")
+    Q1_factor: float = Field(default=4.0, ge=0, description="printed factor of eq 36, Q_1 = blkdiag(0, f Q_k)")
+    Q2: float = Field(default=0.0009, ge=0, description="Q_2 = Q2 * I_12 on the 12 states (eq 38)")
+    P0: Vec18 = Field(
+        default=_P0_DEFAULT,
+        description="diagonal of the initial covariance P_0 (not in the paper): "
+        "[pose (m^2, rad^2), velocity ((m/s)^2, (rad/s)^2), current ((m/s)^2)]",
+    )
+    x0: Literal["initial", "measurement"] = Field(
+        default="initial",
+        description="initial pose estimate: the scenario's true initial state, or the first "
+        "measurement (velocities and current start at 0 either way)",
+    )
+
+    def process_covariance(self) -> Array:
+        """``Q_w = (1 + theta0)/theta0 Q_1 + Q_2`` (eqs 32, 36-38), 18x18."""
+        Q1 = np.zeros((18, 18))
+        Q1[12:, 12:] = self.Q1_factor * self.Q_k_factor * np.diag(arr(self.q_k))
+        Q2 = np.zeros((18, 18))
+        Q2[:12, :12] = self.Q2 * np.eye(12)
+        return (1.0 + self.theta0) / self.theta0 * Q1 + Q2
+
+
+class IdealConfig(BaseModel):
+    """No estimator: the controller sees the true state and current (a reference baseline)."""
+
+    model_config = STRICT
+    kind: Literal["ideal"] = "ideal"
+
+
+EstimatorConfig = Annotated[EskfConfig | IdealConfig, Field(discriminator="kind")]
+
+
+class Estimator(Protocol):
+    """One step interface: ``x_hat``/``d_hat`` are what the controller uses at step k."""
+
+    x_hat: Array
+    d_hat: Array
+
+    def update(
+        self, y: Array, tau: Array, model: DiscreteModel, x_next: Array, d_next: Array
+    ) -> None:
+        """Advance the estimate to step k+1 given y(k) and tau(k).
+
+        ``model`` is eq 24-26 evaluated at the current estimate; ``x_next``/``d_next`` are
+        the true next state and body-frame current, used only by :class:`IdealEstimator`.
+        """
+
+
+class Eskf:
+    """Predictor-form ESKF (eqs 29-38). Linear in ``z`` given the frozen ``A_d``.
+
+    Parameters
+    ----------
+    R0
+        Measurement covariance (6x6).
+    theta0
+        Robustness weight; ``theta0 = 0`` with ``Qw`` given directly is the textbook
+        predictor Kalman filter.
+    Qw
+        Total process covariance added each step (18x18).
+    z0, P0
+        Initial extended state (18) and covariance (18x18).
+    """
+
+    def __init__(self, R0: Array, theta0: float, Qw: Array, z0: Array, P0: Array) -> None:
+        self.R0 = np.array(R0, dtype=np.float64)
+        self.theta0 = float(theta0)
+        self.Qw = np.array(Qw, dtype=np.float64)
+        self.z = np.array(z0, dtype=np.float64)
+        self.P = np.array(P0, dtype=np.float64)
+        self._R = self.R0 / (1.0 + self.theta0)
+        self.Ad = np.eye(18)
+        self.Bd = np.zeros((18, 6))
+        self.x_hat = self.z[:12]
+        self.d_hat = self.z[12:]
+
+    @classmethod
+    def from_config(cls, cfg: EskfConfig, x0: Array) -> Eskf:
+        z0 = np.zeros(18)
+        z0[:12] = x0
+        return cls(np.diag(arr(cfg.R0)), cfg.theta0, cfg.process_covariance(), z0, np.diag(arr(cfg.P0)))
+
+    def set_model(self, A: Array, B: Array, E: Array) -> None:
+        """``A_d = [[A, E], [0, I]]``, ``B_d = [B; 0]`` (eqs 33-34)."""
+        self.Ad[:12, :12] = A
+        self.Ad[:12, 12:] = E
+        self.Bd[:12] = B
+
+    def step(self, y: Array, u: Array, w: Array | None = None) -> None:
+        """One predictor step with the current ``A_d``/``B_d`` (eqs 29-32).
+
+        ``w`` is an optional known affine input (18), e.g. the restoring term.
+        """
+        P, Ad = self.P, self.Ad
+        S = P[:6, :6] + self._R  # K_d P K_d^T + R0/(1+theta0)
+        L = np.linalg.solve(S, P[:6, :]).T  # P K_d^T S^-1 (S symmetric)
+        U = -Ad @ L  # eq 31
+        innov = y - self.z[:6]
+        z = Ad @ self.z + self.Bd @ u - U @ innov  # eq 29, W_hat = 0 (eq 39-40, d_bar undefined)
+        if w is not None:
+            z += w
+        AUK = Ad.copy()
+        AUK[:, :6] += U  # A_d + U K_d
+        P = (1.0 + self.theta0) * (AUK @ P @ AUK.T) + U @ self.R0 @ U.T + self.Qw  # eq 32
+        self.P = 0.5 * (P + P.T)
+        self.z = z
+        self.x_hat = z[:12]
+        self.d_hat = z[12:]
+
+    def update(
+        self, y: Array, tau: Array, model: DiscreteModel, x_next: Array, d_next: Array
+    ) -> None:
+        self.set_model(model.A, model.B, model.E)
+        w = None
+        if model.model.restoring_on:
+            w = np.zeros(18)
+            w[:12] = model.e0
+        self.step(y, tau, w)
+
+
+class IdealEstimator:
+    """Passes the true state and body-frame current through (no noise, no lag)."""
+
+    def __init__(self, x0: Array, d0: Array) -> None:
+        self.x_hat = np.array(x0, dtype=np.float64)
+        self.d_hat = np.array(d0, dtype=np.float64)
+
+    def update(
+        self, y: Array, tau: Array, model: DiscreteModel, x_next: Array, d_next: Array
+    ) -> None:
+        self.x_hat = np.array(x_next, dtype=np.float64)
+        self.d_hat = np.array(d_next, dtype=np.float64)

@@ -1,0 +1,110 @@
+"""SimLog -> named metrics (one row per run) and the metrics CSV.
+
+The position error is ``e_k = p_d(t_k) - p(t_k)`` over the true states ``t_0..t_n``. Table 2
+of the paper reports an "RMS" below its "average", impossible for the RMS of the same
+error-norm series (PAPER_NOTES 18); it matches the RMS per axis averaged over x, y, z
+(``rms_axis_mean``). Both readings are computed; the window is ``t >= metrics.t_start``.
+
+Columns (units m, rad, N, s):
+
+* ``err_mean``, ``err_rms``, ``err_max``: mean, RMS and max of ``|e_k|`` in the window
+* ``rms_x``, ``rms_y``, ``rms_z``, ``rms_axis_mean``: per-axis RMS and their mean
+* ``err_mean_all``, ``rms_axis_mean_all``: the same over the whole run (t >= 0)
+* ``err_final``: ``|e_n|`` at the last state
+* ``att_err_rms``, ``att_err_max``: norm of the wrapped attitude error in the window [rad]
+* ``tau_rms``: RMS of ``|tau|`` (control effort) [N, N m mixed]; ``h_max_abs``: largest
+  increment component; ``thrust_peak``: largest ``|F_p|`` [N]
+* ``qp_failures``: steps whose QP was not solved (``qp_status != 0``); ``qp_iter_mean``
+* ``diverged`` (0/1), ``diverged_time`` [s, NaN if not], ``n_steps``, ``n_steps_planned``
+* ``step_time_median``, ``step_time_p95`` [s]
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rovtrack.kinematics import wrap_angle
+from rovtrack.log import SimLog, atomic_path
+
+COLUMNS = (
+    "name", "seed", "t_start", "err_mean", "err_rms", "err_max", "rms_x", "rms_y", "rms_z",
+    "rms_axis_mean", "err_mean_all", "rms_axis_mean_all", "err_final", "att_err_rms",
+    "att_err_max", "tau_rms", "h_max_abs", "thrust_peak", "qp_failures", "qp_iter_mean",
+    "diverged", "diverged_time", "n_steps", "n_steps_planned", "step_time_median",
+    "step_time_p95",
+)
+
+
+def _rms(a: np.ndarray, axis: int | None = None) -> Any:
+    return np.sqrt(np.mean(np.square(a), axis=axis)) if a.size else math.nan
+
+
+def _stat(f: Any, a: np.ndarray) -> float:
+    return float(f(a)) if a.size else math.nan
+
+
+def compute(log: SimLog, t_start: float = 0.0) -> dict[str, Any]:
+    """Every metric of one run; NaN where a window is empty or the state non-finite."""
+    t_states = log.dt * np.arange(len(log.x))
+    e = log.ref[:, :3] - log.x[:, :3]
+    e_norm = np.linalg.norm(e, axis=1)
+    w = t_states >= t_start - 1e-9
+    finite = np.all(np.isfinite(log.x[:, :6]), axis=1)
+    ew, enw = e[w & finite], e_norm[w & finite]
+    ea = wrap_angle(log.ref[:, 3:] - log.x[:, 3:6])
+    ean = np.linalg.norm(ea, axis=1)[w & finite]
+    rms_axes = _rms(ew, axis=0) if ew.size else np.full(3, math.nan)
+    e_all = e[finite]
+    tau_norm = np.linalg.norm(log.tau, axis=1)
+    return {
+        "name": log.name,
+        "seed": log.seed,
+        "t_start": t_start,
+        "err_mean": _stat(np.mean, enw),
+        "err_rms": float(_rms(enw)),
+        "err_max": _stat(np.max, enw),
+        "rms_x": float(rms_axes[0]),
+        "rms_y": float(rms_axes[1]),
+        "rms_z": float(rms_axes[2]),
+        "rms_axis_mean": float(np.mean(rms_axes)),
+        "err_mean_all": _stat(np.mean, e_norm[finite]),
+        "rms_axis_mean_all": float(np.mean(_rms(e_all, axis=0))) if e_all.size else math.nan,
+        "err_final": float(e_norm[-1]),
+        "att_err_rms": float(_rms(ean)),
+        "att_err_max": _stat(np.max, ean),
+        "tau_rms": float(_rms(tau_norm)),
+        "h_max_abs": _stat(np.max, np.abs(log.h)),
+        "thrust_peak": _stat(np.max, np.abs(log.thrust)),
+        "qp_failures": int(np.count_nonzero(log.qp_status)),
+        "qp_iter_mean": _stat(np.mean, log.qp_iterations),
+        "diverged": int(log.diverged),
+        "diverged_time": log.diverged_time,
+        "n_steps": log.n,
+        "n_steps_planned": log.n_steps_planned,
+        "step_time_median": _stat(np.median, log.step_time),
+        "step_time_p95": _stat(lambda a: np.percentile(a, 95), log.step_time),
+    }
+
+
+def to_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
+    return pd.DataFrame(rows, columns=list(COLUMNS) + [c for c in rows[0] if c not in COLUMNS])
+
+
+def write_csv(df: pd.DataFrame, path: str | Path) -> Path:
+    """Write ``df`` to ``path`` atomically."""
+    path = Path(path)
+    fd, tmp = atomic_path(path)
+    try:
+        with os.fdopen(fd, "w", newline="") as f:
+            df.to_csv(f, index=False)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path

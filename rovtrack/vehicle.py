@@ -1,0 +1,219 @@
+"""ROV parameters (Table 1) and 6-DOF dynamics (eqs 5-18) in Fossen's notation.
+
+Dynamics, eq 5 with ``nu_r = nu - nu_c`` (PAPER_NOTES 2)::
+
+    M nu_dot + C(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau           (paper, default)
+    M nu_dot + C(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau + M nu_c_dot   (Fossen-exact)
+
+``M = M_RB + M_A`` (both diagonal, Table 1), ``C = C_RB + C_A`` is Fossen's ``m2c(M, nu_r)``
+(eqs 6-15: the printed blocks are exactly these skew forms evaluated at ``nu_r``), ``D`` is
+linear plus quadratic (after eq 16) and ``g(eta)`` the restoring vector of eq 17, zero by
+default (B = mg, r_b = 0) and optionally built with Table 1's ``z_b`` (PAPER_NOTES 3).
+The current enters as a velocity: ``nu_c = [R^T v_c; 0]`` (eq 16) with ``v_c`` in the
+inertial frame.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+
+from rovtrack.kinematics import Rzyx, Smtrx
+
+Array = NDArray[np.float64]
+
+
+class DynamicsForm(StrEnum):
+    """Which form of eq 5 the truth plant integrates."""
+
+    #: ``M nu_dot`` as printed in eq 5: the ``M nu_c_dot`` term is dropped.
+    paper = "paper"
+    #: Fossen's ``M nu_r_dot`` form, valid for an irrotational current constant in {n}.
+    fossen = "fossen"
+
+
+class RovParams(BaseModel):
+    """Vehicle parameters, defaults from Table 1 (SI units; Fossen's sign convention).
+
+    Added-mass derivatives are negative (``M_A = -diag(X_udot, ...)``); damping
+    coefficients are positive (``D = diag(X_u + X_|u|u |u_r|, ...)``).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    m: float = Field(4187.5, gt=0, description="mass [kg]")
+    Ix: float = Field(2038.0, gt=0, description="roll moment of inertia [kg m^2]")
+    Iy: float = Field(3587.0, gt=0, description="pitch moment of inertia [kg m^2]")
+    Iz: float = Field(3587.0, gt=0, description="yaw moment of inertia [kg m^2]")
+    X_udot: float = Field(-3179.0, le=0, description="surge added mass [kg]")
+    Y_vdot: float = Field(-4546.0, le=0, description="sway added mass [kg]")
+    Z_wdot: float = Field(-7282.0, le=0, description="heave added mass [kg]")
+    K_pdot: float = Field(-4516.0, le=0, description="roll added inertia [kg m^2]")
+    M_qdot: float = Field(-6035.0, le=0, description="pitch added inertia [kg m^2]")
+    N_rdot: float = Field(-3614.0, le=0, description="yaw added inertia [kg m^2]")
+    X_u: float = Field(1347.0, ge=0, description="linear surge damping [kg/s]")
+    Y_v: float = Field(2401.0, ge=0, description="linear sway damping [kg/s]")
+    Z_w: float = Field(4451.0, ge=0, description="linear heave damping [kg/s]")
+    K_p: float = Field(5013.0, ge=0, description="linear roll damping [kg m^2/(s rad)]")
+    M_q: float = Field(4527.0, ge=0, description="linear pitch damping [kg m^2/(s rad)]")
+    N_r: float = Field(5684.0, ge=0, description="linear yaw damping [kg m^2/(s rad)]")
+    X_uu: float = Field(1924.0, ge=0, description="quadratic surge damping X_|u|u [kg/m]")
+    Y_vv: float = Field(2381.0, ge=0, description="quadratic sway damping Y_|v|v [kg/m]")
+    Z_ww: float = Field(517.0, ge=0, description="quadratic heave damping Z_|w|w [kg/m]")
+    K_pp: float = Field(1513.0, ge=0, description="quadratic roll damping K_|p|p [kg m^2/rad^2]")
+    M_qq: float = Field(2178.0, ge=0, description="quadratic pitch damping M_|q|q [kg m^2/rad^2]")
+    N_rr: float = Field(2033.0, ge=0, description="quadratic yaw damping N_|r|r [kg m^2/rad^2]")
+    g: float = Field(9.8, gt=0, description="gravitational acceleration [m/s^2]")
+    x_b: float = Field(0.0, description="centre of buoyancy, body x [m] (used if restoring on)")
+    y_b: float = Field(0.0, description="centre of buoyancy, body y [m] (used if restoring on)")
+    z_b: float = Field(-0.39, description="centre of buoyancy, body z [m] (used if restoring on)")
+
+
+def m2c(M: Array, nu: Array) -> Array:
+    """Fossen's ``m2c``: Coriolis-centripetal matrix ``C(nu)`` of a 6x6 inertia matrix.
+
+    ``C = [[0, -S(M11 nu1 + M12 nu2)], [-S(M11 nu1 + M12 nu2), -S(M21 nu1 + M22 nu2)]]``
+    with ``M`` symmetrised first (eqs 6-15 are this form for diagonal ``M_RB`` and ``M_A``).
+    """
+    Ms = 0.5 * (M + M.T)
+    nu1, nu2 = nu[:3], nu[3:]
+    a = Ms[:3, :3] @ nu1 + Ms[:3, 3:] @ nu2
+    b = Ms[3:, :3] @ nu1 + Ms[3:, 3:] @ nu2
+    C = np.zeros((6, 6))
+    C[:3, 3:] = -Smtrx(a)
+    C[3:, :3] = -Smtrx(a)
+    C[3:, 3:] = -Smtrx(b)
+    return C
+
+
+class RovModel:
+    """The dynamics of one vehicle: constant matrices precomputed, state-dependent parts
+    evaluated on demand. Holds no simulation state.
+
+    Parameters
+    ----------
+    params
+        Table 1 parameters.
+    restoring
+        Include ``g(eta)`` with ``W = B = m g`` and ``r_b = (x_b, y_b, z_b)``; with the
+        paper's ``r_b = 0`` this is identically zero (eq 17).
+    """
+
+    def __init__(self, params: RovParams, restoring: bool = False) -> None:
+        p = params
+        self.params = p
+        self.restoring_on = restoring
+        self.M_RB = np.diag([p.m, p.m, p.m, p.Ix, p.Iy, p.Iz])
+        self.M_A = -np.diag([p.X_udot, p.Y_vdot, p.Z_wdot, p.K_pdot, p.M_qdot, p.N_rdot])
+        self.M = self.M_RB + self.M_A
+        self.Mdiag = np.diag(self.M).copy()
+        self.Minv = np.diag(1.0 / self.Mdiag)
+        self.D_lin = np.array([p.X_u, p.Y_v, p.Z_w, p.K_p, p.M_q, p.N_r])
+        self.D_quad = np.array([p.X_uu, p.Y_vv, p.Z_ww, p.K_pp, p.M_qq, p.N_rr])
+        self.B_force = p.m * p.g  # buoyancy B = W = m g (eq 17)
+        # scalar copies for the allocation-free plant right-hand side
+        self._md = tuple(float(v) for v in self.Mdiag)
+        self._dl = tuple(float(v) for v in self.D_lin)
+        self._dq = tuple(float(v) for v in self.D_quad)
+        self._rb = (p.x_b * self.B_force, p.y_b * self.B_force, p.z_b * self.B_force)
+
+    # --- matrix forms (model building, tests) -------------------------------------------
+    def coriolis(self, nu_r: Array) -> Array:
+        """``C(nu_r) = C_RB(nu_r) + C_A(nu_r) = m2c(M_RB + M_A, nu_r)`` (eqs 6-15)."""
+        return m2c(self.M, nu_r)
+
+    def damping(self, nu_r: Array) -> Array:
+        """``D(nu_r) = diag(D_lin + D_quad |nu_r|)`` (definition after eq 16)."""
+        return np.diag(self.D_lin + self.D_quad * np.abs(nu_r))
+
+    def restoring(self, eta: Array) -> Array:
+        """Restoring vector ``g(eta)`` of eq 17 with ``W = B`` (zero if restoring is off)."""
+        out = np.zeros(6)
+        if not self.restoring_on:
+            return out
+        phi, theta = eta[3], eta[4]
+        cth, sth, cphi, sphi = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+        xb, yb, zb = self._rb
+        out[3] = yb * cth * cphi - zb * cth * sphi
+        out[4] = -zb * sth - xb * cth * cphi
+        out[5] = xb * cth * sphi + yb * sth
+        return out
+
+    def nu_c_body(self, eta: Array, v_c: Array) -> Array:
+        """Eq 16: body-frame current ``[R^T v_c[:3]; 0]`` (the angular part of the current is 0)."""
+        out = np.zeros(6)
+        out[:3] = Rzyx(eta[3], eta[4], eta[5]).T @ v_c[:3]
+        return out
+
+    def nu_dot_matrix(
+        self, eta: Array, nu: Array, tau: Array, v_c: Array, form: DynamicsForm
+    ) -> Array:
+        """Reference (matrix) evaluation of eq 5 solved for ``nu_dot``."""
+        nu_c = self.nu_c_body(eta, v_c)
+        nu_r = nu - nu_c
+        rhs = tau - (self.coriolis(nu_r) + self.damping(nu_r)) @ nu_r - self.restoring(eta)
+        if form is DynamicsForm.fossen:
+            nu_c_dot = np.zeros(6)
+            nu_c_dot[:3] = -Smtrx(nu[3:]) @ nu_c[:3]  # d/dt (R^T v_c) for v_c constant in {n}
+            rhs = rhs + self.M @ nu_c_dot
+        return np.linalg.solve(self.M, rhs)
+
+    # --- fast scalar form (the plant's hot path) ----------------------------------------
+    def nu_dot(
+        self, eta: Array, nu: Array, tau: Array, v_c: Array, form: DynamicsForm
+    ) -> tuple[float, float, float, float, float, float]:
+        """Eq 5 solved for ``nu_dot``, written out in scalars (no per-call matrices).
+
+        Identical to :meth:`nu_dot_matrix` (checked by the tests); ``M`` is diagonal.
+        """
+        phi, th, psi = float(eta[3]), float(eta[4]), float(eta[5])
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        cth, sth = math.cos(th), math.sin(th)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        vx, vy, vz = float(v_c[0]), float(v_c[1]), float(v_c[2])
+        # nu_c = R^T v_c (eq 16); rows of R^T are the columns of Rzyx
+        uc = cpsi * cth * vx + spsi * cth * vy - sth * vz
+        vc = (
+            (-spsi * cphi + cpsi * sth * sphi) * vx
+            + (cpsi * cphi + sphi * sth * spsi) * vy
+            + cth * sphi * vz
+        )
+        wc = (
+            (spsi * sphi + cpsi * cphi * sth) * vx
+            + (-cpsi * sphi + sth * spsi * cphi) * vy
+            + cth * cphi * vz
+        )
+        u, v, w, p, q, r = (float(nu[i]) for i in range(6))
+        ur, vr, wr = u - uc, v - vc, w - wc
+        m11, m22, m33, m44, m55, m66 = self._md
+        # C(nu_r) nu_r from m2c: top = -(M11 nu1) x nu2, bottom = -(M11 nu1) x nu1 - (M22 nu2) x nu2
+        a1, a2, a3 = m11 * ur, m22 * vr, m33 * wr
+        b1, b2, b3 = m44 * p, m55 * q, m66 * r
+        c1 = -(a2 * r - a3 * q)
+        c2 = -(a3 * p - a1 * r)
+        c3 = -(a1 * q - a2 * p)
+        c4 = -(a2 * wr - a3 * vr) - (b2 * r - b3 * q)
+        c5 = -(a3 * ur - a1 * wr) - (b3 * p - b1 * r)
+        c6 = -(a1 * vr - a2 * ur) - (b1 * q - b2 * p)
+        dl, dq = self._dl, self._dq
+        f1 = float(tau[0]) - c1 - (dl[0] + dq[0] * abs(ur)) * ur
+        f2 = float(tau[1]) - c2 - (dl[1] + dq[1] * abs(vr)) * vr
+        f3 = float(tau[2]) - c3 - (dl[2] + dq[2] * abs(wr)) * wr
+        f4 = float(tau[3]) - c4 - (dl[3] + dq[3] * abs(p)) * p
+        f5 = float(tau[4]) - c5 - (dl[4] + dq[4] * abs(q)) * q
+        f6 = float(tau[5]) - c6 - (dl[5] + dq[5] * abs(r)) * r
+        if self.restoring_on:
+            xb, yb, zb = self._rb
+            f4 -= yb * cth * cphi - zb * cth * sphi
+            f5 -= -zb * sth - xb * cth * cphi
+            f6 -= xb * cth * sphi + yb * sth
+        if form is DynamicsForm.fossen:
+            # + M nu_c_dot with nu_c_dot = -omega x nu_c (v_c constant in the inertial frame)
+            f1 += m11 * -(q * wc - r * vc)
+            f2 += m22 * -(r * uc - p * wc)
+            f3 += m33 * -(p * vc - q * uc)
+        return (f1 / m11, f2 / m22, f3 / m33, f4 / m44, f5 / m55, f6 / m66)
