@@ -48,7 +48,9 @@ def _c_paper(p: RovParams, nr: np.ndarray) -> np.ndarray:
     u, v, w, pp, q, r = nr
     m = p.m
     crb2 = np.array([[0, m * w, -m * v], [-m * w, 0, m * u], [m * v, -m * u, 0]])
-    crb4 = np.array([[0, p.Iz * r, -p.Iy * q], [-p.Iz * r, 0, p.Ix * pp], [p.Iy * q, -p.Ix * pp, 0]])
+    crb4 = np.array(
+        [[0, p.Iz * r, -p.Iy * q], [-p.Iz * r, 0, p.Ix * pp], [p.Iy * q, -p.Ix * pp, 0]]
+    )
     ca2 = np.array(
         [
             [0, -p.Z_wdot * w, p.Y_vdot * v],
@@ -115,7 +117,9 @@ def test_damping_linear_plus_quadratic(model: RovModel) -> None:
 # --- scalar fast path vs matrix reference -------------------------------------------------
 @pytest.mark.parametrize("form", list(DynamicsForm))
 @pytest.mark.parametrize("restoring", [False, True])
-def test_nu_dot_fast_equals_matrix(form: DynamicsForm, restoring: bool, rng: np.random.Generator) -> None:
+def test_nu_dot_fast_equals_matrix(
+    form: DynamicsForm, restoring: bool, rng: np.random.Generator
+) -> None:
     model = RovModel(RovParams(), restoring=restoring)
     for _ in range(50):
         eta = rng.uniform(-1, 1, 6) * [10, 10, 10, 0.8, 0.8, 3]
@@ -181,7 +185,8 @@ def test_restoring_general_cb_matches_fossen_vector_form(rng: np.random.Generato
     for _ in range(20):
         eta = rng.uniform(-1, 1, 6)
         f_B = Rzyx(*eta[3:]).T @ np.array([0, 0, -B])
-        np.testing.assert_allclose(model.restoring(eta)[3:], -np.cross(r_b, f_B), rtol=1e-12, atol=1e-8)
+        ref = -np.cross(r_b, f_B)
+        np.testing.assert_allclose(model.restoring(eta)[3:], ref, rtol=1e-12, atol=1e-8)
 
 
 def test_restoring_rights_a_rolled_vehicle() -> None:
@@ -222,10 +227,10 @@ def test_free_deceleration_matches_exponential() -> None:
 
 
 def test_rk4_converges_at_fourth_order() -> None:
-    errs = [_surge_errors(Integrator.rk4, s) for s in (1, 2, 4, 8)]
+    errs = [_surge_errors(Integrator.rk4, s) for s in (2, 4, 8, 16)]
     for (_, eu1, ex1), (_, eu2, ex2) in zip(errs[:-1], errs[1:], strict=True):
-        assert 13.0 < eu1 / eu2 < 19.0
-        assert 13.0 < ex1 / ex2 < 19.0
+        assert 14.5 < eu1 / eu2 < 18.5
+        assert 14.5 < ex1 / ex2 < 18.5
 
 
 def test_euler_converges_at_first_order() -> None:
