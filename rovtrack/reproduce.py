@@ -1,0 +1,205 @@
+"""Run the paper's scenarios in parallel, skipping those whose inputs are unchanged.
+
+The jobs are the twelve paper scenarios ``configs/{sine,spiral}_{none,constant,random}
+[_clean].yaml`` and, for each of the six noisy ones (which turn ``mpc.noise_in_cost`` on, as
+eqs 60-72 do), an *honest* variant ``<name>_honest`` run with ``mpc.noise_in_cost=false``
+(PAPER_NOTES 11), so the report shows Table 2 with and without the oracle noise term.
+Each job writes ``results/<name>/{log.h5, metrics.csv, run.json}``.
+
+**Skipping.** ``run.json`` stores a key: the SHA-256 of the resolved configuration YAML
+(every default filled in, overrides applied), the rovtrack version and a digest of the
+simulation source (every ``rovtrack/*.py`` except the modules that only read results:
+:data:`NOT_SIMULATION`). A job is skipped when its ``run.json`` key matches and its
+``log.h5`` and ``metrics.csv`` exist. The source digest, rather than the git commit alone,
+also catches uncommitted edits and ignores commits that touch only docs or the report; the
+git commit is recorded in ``run.json`` (and in ``log.h5``) for provenance.
+
+**Parallelism.** A ``concurrent.futures.ProcessPoolExecutor`` with one worker per core
+(``jobs``), each limited to one BLAS/OpenMP thread (threadpoolctl), so workers do not
+oversubscribe the cores.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from rovtrack import __version__
+from rovtrack.config import ConfigError, Scenario, load_scenario
+from rovtrack.log import atomic_path
+
+TRAJECTORIES = ("sine", "spiral")
+CURRENTS = ("none", "constant", "random")
+#: the twelve paper scenarios, noisy then clean per trajectory and current
+PAPER_SCENARIOS = tuple(
+    f"{traj}_{cur}{suffix}"
+    for traj in TRAJECTORIES
+    for cur in CURRENTS
+    for suffix in ("", "_clean")
+)
+HONEST_SUFFIX = "_honest"
+HONEST_OVERRIDES = (
+    "mpc.noise_in_cost=false",
+    "provenance.label=tuned",
+    "provenance.changes=mpc.noise_in_cost=false (the realised measurement noise is not in the "
+    "MPC cost; eqs 60-72 put it there, PAPER_NOTES 11)",
+)
+#: modules that never influence a simulation result (left out of the source digest)
+NOT_SIMULATION = frozenset({"report.py", "feasibility.py", "reproduce.py", "cli.py", "sweep.py"})
+RUN_FILE = "run.json"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One scenario run: a config file, overrides, and the output folder name."""
+
+    name: str
+    config: Path
+    overrides: tuple[str, ...] = ()
+
+
+@dataclass
+class JobResult:
+    name: str
+    status: str  # "ran", "skipped", "failed"
+    seconds: float = 0.0
+    message: str = ""
+    diverged_time: float | None = None
+    err_mean: float | None = None
+
+
+def paper_jobs(configs: Path, overrides: Sequence[str] = (), honest: bool = True) -> list[Job]:
+    """The twelve paper scenarios (+ the six honest variants of the noisy ones)."""
+    jobs: list[Job] = []
+    for name in PAPER_SCENARIOS:
+        path = configs / f"{name}.yaml"
+        jobs.append(Job(name, path, tuple(overrides)))
+        if honest and not name.endswith("_clean"):
+            hname = name + HONEST_SUFFIX
+            jobs.append(Job(hname, path, (*HONEST_OVERRIDES, f"name={hname}", *overrides)))
+    return jobs
+
+
+def source_digest() -> str:
+    """SHA-256 over the simulation source files (name and content, sorted)."""
+    h = hashlib.sha256()
+    pkg = Path(__file__).resolve().parent
+    for path in sorted(pkg.rglob("*.py")):
+        if path.parent == pkg and path.name in NOT_SIMULATION:
+            continue
+        h.update(str(path.relative_to(pkg)).encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def run_key(scenario: Scenario, digest: str) -> str:
+    """The skip key of a run: resolved config + rovtrack version + simulation source."""
+    h = hashlib.sha256()
+    for part in (scenario.to_yaml(), __version__, digest):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def is_up_to_date(out_dir: Path, key: str) -> bool:
+    try:
+        stored = json.loads((out_dir / RUN_FILE).read_text()).get("key")
+    except (OSError, ValueError, AttributeError):
+        return False
+    return stored == key and (out_dir / "log.h5").is_file() and (out_dir / "metrics.csv").is_file()
+
+
+def _write_run_file(out_dir: Path, record: dict[str, object]) -> None:
+    fd, tmp = atomic_path(out_dir / RUN_FILE)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(record, f, indent=2)
+        os.replace(tmp, out_dir / RUN_FILE)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _init_worker() -> None:
+    """One BLAS / OpenMP thread per worker process."""
+    from threadpoolctl import threadpool_limits
+
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    threadpool_limits(limits=1)
+
+
+def _run_job(job: Job, out_dir: Path, key: str) -> JobResult:
+    """Worker: simulate one job; never raises (the error becomes a failed result)."""
+    from rovtrack.provenance import git_commit
+    from rovtrack.runner import run_to_dir
+
+    t0 = time.perf_counter()
+    try:
+        scenario = load_scenario(job.config, list(job.overrides))
+        (out_dir / RUN_FILE).unlink(missing_ok=True)
+        out = run_to_dir(scenario, out_dir)
+        _write_run_file(out_dir, {
+            "key": key, "name": job.name, "config": str(job.config),
+            "overrides": list(job.overrides), "version": __version__,
+            "git_commit": git_commit(), "source_digest": source_digest(),
+        })
+        m = out.metrics
+        dt = float(m["diverged_time"]) if m["diverged"] else None
+        return JobResult(job.name, "ran", time.perf_counter() - t0, "", dt, float(m["err_mean"]))
+    except Exception as exc:  # a worker must report, not crash the pool
+        msg = f"{type(exc).__name__}: {exc}"
+        return JobResult(job.name, "failed", time.perf_counter() - t0, msg)
+
+
+def reproduce(
+    jobs: Sequence[Job], results: Path, n_workers: int | None = None, force: bool = False,
+    on_result: Callable[[JobResult], None] | None = None,
+) -> list[JobResult]:
+    """Run every job whose key changed (all of them with ``force``), in parallel.
+
+    Invalid configurations are reported as failed jobs; the others still run.
+    """
+    digest = source_digest()
+    done: list[JobResult] = []
+
+    def report(r: JobResult) -> None:
+        done.append(r)
+        if on_result is not None:
+            on_result(r)
+
+    todo: list[tuple[Job, Path, str]] = []
+    for job in jobs:
+        out_dir = results / job.name
+        try:
+            scenario = load_scenario(job.config, list(job.overrides))
+        except ConfigError as exc:
+            report(JobResult(job.name, "failed", message="; ".join(str(exc).splitlines())))
+            continue
+        key = run_key(scenario, digest)
+        if not force and is_up_to_date(out_dir, key):
+            report(JobResult(job.name, "skipped", message="config and code unchanged"))
+        else:
+            todo.append((job, out_dir, key))
+    if not todo:
+        return done
+    workers = max(1, min(n_workers or os.cpu_count() or 1, len(todo)))
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+        futures = [pool.submit(_run_job, job, out, key) for job, out, key in todo]
+        for fut in as_completed(futures):
+            report(fut.result())
+    return done
+
+
+def summary_rows(results: Sequence[JobResult]) -> list[dict[str, object]]:
+    return [asdict(r) for r in results]
