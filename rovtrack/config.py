@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import enum
+import typing
 from pathlib import Path
 from typing import Any, Literal
 
@@ -73,7 +74,9 @@ class Provenance(BaseModel):
     (the paper's scenario with changed settings, ``changes`` says which), or ``custom``."""
 
     model_config = STRICT
-    label: Literal["paper", "tuned", "custom"] = "custom"
+    label: Literal["paper", "tuned", "custom"] = Field(
+        default="custom", description="paper (literal section-4 settings) | tuned | custom"
+    )
     changes: str = Field(default="", description="for tuned scenarios: what differs from the paper")
 
     @model_validator(mode="after")
@@ -138,8 +141,6 @@ def _allowed_keys(loc: tuple[Any, ...]) -> list[str] | None:
 
 
 def _model_of(ann: Any, tag: str | None) -> Any:
-    import typing
-
     if isinstance(ann, type) and issubclass(ann, BaseModel):
         return ann
     for arg in typing.get_args(ann):
@@ -174,11 +175,16 @@ def format_errors(err: ValidationError) -> list[str]:
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Recursive merge, ``over`` winning; a section that switches to another ``kind``
+    replaces the base's section (it starts from that kind's defaults)."""
     out = copy.deepcopy(base)
     for k, v in over.items():
         old = out.get(k)
-        # a section that switches to another ``kind`` starts from that kind's defaults
-        if isinstance(v, dict) and isinstance(old, dict) and v.get("kind", old.get("kind")) == old.get("kind"):
+        if (
+            isinstance(v, dict)
+            and isinstance(old, dict)
+            and v.get("kind", old.get("kind")) == old.get("kind")
+        ):
             out[k] = _merge(old, v)
         else:
             out[k] = copy.deepcopy(v)
@@ -265,42 +271,45 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     return scenario_from_dict(data, source, path.stem)
 
 
-def config_reference() -> str:
-    """A Markdown table of every config field: path, type, default, description."""
-    rows: list[str] = ["| field | default | description |", "|---|---|---|"]
+def _variants(ann: Any) -> list[type[BaseModel]]:
+    """The config models a field annotation holds: one model, a union of them, or none."""
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return [ann]
+    return [a for a in typing.get_args(ann) if isinstance(a, type) and issubclass(a, BaseModel)]
 
-    def walk(model: type[BaseModel], prefix: str) -> None:
+
+def config_reference() -> str:
+    """A Markdown table of every config field: dotted path, default, description (with units)."""
+    rows = ["| field | default | description |", "|---|---|---|"]
+
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|")
+
+    def walk(model: type[BaseModel], prefix: str, note: str = "") -> None:
         for name, f in model.model_fields.items():
             path = f"{prefix}{name}"
-            sub = _model_of(f.annotation, None)
-            import typing
-
-            variants = [
-                a for a in typing.get_args(typing.get_args(f.annotation)[0] if typing.get_args(f.annotation) else f.annotation)
-                if isinstance(a, type) and issubclass(a, BaseModel)
-            ]
+            variants = _variants(f.annotation)
             if len(variants) > 1:
                 for v in variants:
                     tag = v.model_fields["kind"].default
-                    rows.append(f"| `{path}.kind: {tag}` | | {(v.__doc__ or '').strip().splitlines()[0]} |")
-                    walk_fields(v, f"{path}.", skip_kind=True, tag=tag)
+                    doc = (v.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+                    rows.append(f"| `{path}.kind: {tag}` | | {cell(doc)} |")
+                    walk(v, f"{path}.", note=f" (kind {tag})")
                 continue
-            if sub is not None and name != "kind":
-                walk(sub, path + ".")
+            if variants:
+                walk(variants[0], f"{path}.")
+                continue
+            if name == "kind" and note:
                 continue
             default = f.get_default(call_default_factory=True)
             if isinstance(default, enum.Enum):
                 default = default.value
-            dflt = "required" if f.is_required() else f"`{default}`"
-            rows.append(f"| `{path}` | {dflt} | {f.description or ''} |")
-
-    def walk_fields(model: type[BaseModel], prefix: str, skip_kind: bool, tag: str) -> None:
-        for name, f in model.model_fields.items():
-            if skip_kind and name == "kind":
-                continue
-            default = f.get_default(call_default_factory=True)
-            dflt = "required" if f.is_required() else f"`{default}`"
-            rows.append(f"| `{prefix}{name}` ({tag}) | {dflt} | {f.description or ''} |")
+            dflt = "required" if f.is_required() else cell(f"`{default}`")
+            rows.append(f"| `{path}`{note} | {dflt} | {cell(f.description or '')} |")
 
     walk(Scenario, "")
     return "\n".join(rows)
+
+
+if __name__ == "__main__":  # pragma: no cover - `python -m rovtrack.config` prints the reference
+    print(config_reference())

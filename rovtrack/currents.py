@@ -78,7 +78,9 @@ class RandomCurrent(BaseModel):
 
 
 class GaussMarkovCurrent(BaseModel):
-    """First-order Gauss-Markov current, exact discretisation per axis::
+    """First-order Gauss-Markov current, exact discretisation per axis.
+
+    ::
 
         v(k+1) = mean + a (v(k) - mean) + sigma sqrt(1 - a^2) w(k),  a = exp(-dt / time_constant)
 

@@ -42,7 +42,9 @@ class EskfConfig(BaseModel):
     theta0: float = Field(default=1e-6, gt=0, description="robustness weight theta_0 (eqs 31-32) [-]")
     q_k: Vec6 = Field(default=[0.001] * 6, description="q_k of eqs 37, 39 [(m/s)^2]")
     Q_k_factor: float = Field(default=6.0, ge=0, description="printed factor of eq 37, Q_k = f diag(q_k)")
-    Q1_factor: float = Field(default=4.0, ge=0, description="printed factor of eq 36, Q_1 = blkdiag(0, f Q_k)")
+    Q1_factor: float = Field(
+        default=4.0, ge=0, description="printed factor of eq 36, Q_1 = blkdiag(0, f Q_k)"
+    )
     Q2: float = Field(default=0.0009, ge=0, description="Q_2 = Q2 * I_12 on the 12 states (eq 38)")
     P0: Vec18 = Field(
         default=_P0_DEFAULT,

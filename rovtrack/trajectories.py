@@ -28,7 +28,7 @@ class SineTrajectory(BaseModel):
     z0: float = Field(default=-50.0, description="z at t = 0 [m]")
     attitude: Vec3 = Field(default=[0.0, 0.0, 0.0], description="desired [phi, theta, psi] [rad]")
 
-    def pose(self, t: Array) -> Array:
+    def pose(self, t: np.ndarray) -> Array:
         out = np.empty((len(t), 6))
         out[:, 0] = self.x_rate * t
         out[:, 1] = self.amplitude * np.sin(self.omega * t)
@@ -47,7 +47,7 @@ class SpiralTrajectory(BaseModel):
     z_rate: float = Field(default=-0.05, description="vertical speed [m/s]")
     attitude: Vec3 = Field(default=[0.0, 0.0, 0.0], description="desired [phi, theta, psi] [rad]")
 
-    def pose(self, t: Array) -> Array:
+    def pose(self, t: np.ndarray) -> Array:
         out = np.empty((len(t), 6))
         out[:, 0] = self.radius * np.sin(self.omega * t)
         out[:, 1] = self.radius * np.cos(self.omega * t)
