@@ -16,6 +16,7 @@ from rich.table import Table
 
 from rovtrack import __version__
 from rovtrack.config import ConfigError, load_scenario
+from rovtrack.executors import ExecutorKind
 
 app = typer.Typer(
     add_completion=False,
@@ -72,10 +73,19 @@ def run_cmd(
     ] = None,
     set_: SetOpt = None,
     quiet: Annotated[bool, typer.Option(help="no progress bar or summary")] = False,
+    seeds: Annotated[
+        str | None,
+        typer.Option(help="Monte Carlo: run these seeds (A:B = A..B-1, or a,b,c) in parallel; "
+                     "writes one metrics row per seed and summary.csv (mean, std, 95 % CI)"),
+    ] = None,
+    workers: Annotated[int | None, typer.Option(min=1, help="worker processes for --seeds")] = None,
 ) -> None:
     """Run one scenario: writes log.h5 and metrics.csv, prints a summary."""
     from rovtrack.runner import run_to_dir
 
+    if seeds is not None:
+        _monte_carlo(config, seeds, set_ or [], out, workers, quiet)
+        return
     try:
         scenario = load_scenario(config, set_ or [])
     except ConfigError as exc:
@@ -115,6 +125,88 @@ def _summary(m: dict[str, object], qp_status: np.ndarray) -> None:
     div = "no" if not m["diverged"] else f"yes, at t = {m['diverged_time']} s"
     t.add_row("diverged", div)
     console.print(t)
+
+
+# --- sweeps and Monte Carlo (rovtrack.sweep) ---------------------------------------------
+
+
+def _monte_carlo(
+    config: Path, seeds: str, set_: list[str], out: Path | None, workers: int | None, quiet: bool
+) -> None:
+    from rovtrack import sweep
+
+    try:
+        plan = sweep.monte_carlo_plan(config, sweep.parse_seeds(seeds), set_)
+    except ConfigError as exc:
+        raise _fail_config(exc) from None
+    out_dir = out if out is not None else Path("results") / config.stem
+    result = sweep.run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
+    if not quiet:
+        _sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max", "diverged"))
+    raise typer.Exit(code=1 if result.n_error else 0)
+
+
+@app.command("sweep")
+def sweep_cmd(
+    sweep_file: Annotated[Path, typer.Argument(help="sweep YAML file (base + grid)", show_default=False)],
+    out: Annotated[
+        Path | None, typer.Option(help="output folder [default: results/sweeps/<sweep stem>/]")
+    ] = None,
+    executor: Annotated[ExecutorKind, typer.Option(help="where the runs execute")] = ExecutorKind.local,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 [default: a LocalCluster]"),
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option(min=1, help="local worker processes [default: usable CPUs]")
+    ] = None,
+    keep_logs: Annotated[bool, typer.Option(help="also write runs/<point>/log.h5 per run")] = False,
+    quiet: Annotated[bool, typer.Option(help="no progress bar or summary")] = False,
+) -> None:
+    """Run every combination of a grid of overrides over a base scenario (resumable).
+
+    Exit code 1 if any point raised (recorded in its row; re-running retries it).
+    """
+    from rovtrack import sweep
+
+    if scheduler is not None and executor is not ExecutorKind.dask:
+        err_console.print("[red]error:[/red] --scheduler needs --executor dask", highlight=False)
+        raise typer.Exit(code=2)
+    try:
+        plan = sweep.load_sweep(sweep_file)
+    except ConfigError as exc:
+        raise _fail_config(exc) from None
+    out_dir = out if out is not None else Path("results") / "sweeps" / sweep_file.stem
+    result = sweep.run_sweep(
+        plan, out_dir, executor=executor, workers=workers, scheduler=scheduler,
+        keep_logs=keep_logs, console=None if quiet else err_console,
+    )
+    if not quiet:
+        _sweep_summary(result, (sweep.MAIN_METRIC,))
+    raise typer.Exit(code=1 if result.n_error else 0)
+
+
+def _sweep_summary(result: object, names: tuple[str, ...]) -> None:
+    from rovtrack.sweep import SweepResult
+
+    assert isinstance(result, SweepResult)
+    s = result.summary
+    s = s[s["metric"].isin(names)]
+    groups = [c for c in s.columns[: list(s.columns).index("metric")]]
+    if len(s) <= 40:
+        t = Table(title="summary over seeds (95 % CI of the mean, t-distribution)")
+        for c in [*groups, "metric", "n", "mean", "std", "95 % CI"]:
+            t.add_column(c, justify="right")
+        for _, r in s.iterrows():
+            ci = f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]"
+            t.add_row(*[str(r[g]) for g in groups], str(r["metric"]), str(r["n"]),
+                      f"{r['mean']:.4g}", f"{r['std']:.4g}", ci)
+        console.print(t)
+    console.print(
+        f"{result.n_points} points: {result.computed} computed, {result.skipped} already done; "
+        f"{result.n_ok} ok, {result.n_diverged} diverged, {result.n_error} raised"
+    )
+    console.print("wrote " + ", ".join(str(p) for p in result.files.values()))
 
 
 def run() -> None:  # pragma: no cover
