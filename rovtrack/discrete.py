@@ -14,15 +14,36 @@ is enabled it enters as the known affine term ``e0 = [0; -M^-1 g(eta) T]``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from rovtrack._types import Array
-from rovtrack.kinematics import J
+from rovtrack.kinematics import COS_THETA_MIN, KinematicSingularityError
 from rovtrack.vehicle import RovModel
+
+# Flat indices into the 6x6 block M^-1 (C + D)(nu_r) T of its non-zero entries, and which entry
+# of v = [a (3), b (3), diag D (6)] fills each, with its sign. With M diagonal Fossen's m2c is
+# C = [[0, -S(a)], [-S(a), -S(b)]], a = M_11 nu_r1, b = M_22 nu_r2 (vehicle.m2c).
+_CD_ROW = (0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 3, 3, 4, 4, 5, 5, 0, 1, 2, 3, 4, 5)
+_CD_COL = (4, 5, 3, 5, 3, 4, 1, 2, 0, 2, 0, 1, 4, 5, 3, 5, 3, 4, 0, 1, 2, 3, 4, 5)
+_CD_SRC = (2, 1, 2, 0, 1, 0, 2, 1, 2, 0, 1, 0, 5, 4, 5, 3, 4, 3, 6, 7, 8, 9, 10, 11)
+_CD_SGN = (1.0, -1.0, -1.0, 1.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0, 1.0, -1.0,
+           1.0, -1.0, -1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+# flat indices of the R (rows 0-2, cols 6-8) and T (rows 3-5, cols 9-11) blocks of A (12x12)
+_J_IDX = np.array([12 * r + 6 + c for r in range(3) for c in range(3)]
+                  + [12 * (3 + r) + 9 + c for r in range(3) for c in range(3)])
 
 
 class DiscreteModel:
-    """Preallocated ``A (12x12)``, ``B (12x6)``, ``E (12x6)``, ``e0 (12)``, rebuilt in place."""
+    """Preallocated ``A (12x12)``, ``B (12x6)``, ``E (12x6)``, ``e0 (12)``, rebuilt in place.
+
+    ``structured`` tells the MPC that ``A = [[I, G], [0, A_v]]`` and ``B = [0; B_v]`` (eqs
+    24-25), so ``K B = 0``: the condensed build then works on the 6x6 blocks ``G = J T``,
+    ``A_v`` and ``B_v`` (views into ``A`` and ``B``).
+    """
+
+    structured = True
 
     def __init__(self, model: RovModel, dt: float) -> None:
         self.model = model
@@ -33,18 +54,60 @@ class DiscreteModel:
         self.E = np.zeros((12, 6))
         self.e0 = np.zeros(12)
         self._MinvT = np.diag(model.Minv).copy()[:, None] * dt
+        # views of the blocks, and the update's scratch (no allocation per update)
+        self.G = self.A[:6, 6:]
+        self.Av = self.A[6:, 6:]
+        self.Bv = self.B[6:, :]
+        self.Ev = self.E[6:, :]
+        minv_t = self._MinvT[:, 0]
+        self._cd_idx = np.array(_CD_ROW) * 6 + np.array(_CD_COL)
+        self._cd_src = np.array(_CD_SRC)
+        self._cd_coef = np.array(_CD_SGN) * minv_t[np.array(_CD_ROW)]
+        self._md = model.Mdiag.copy()
+        self._dl, self._dq = model.D_lin.copy(), model.D_quad.copy()
+        self._v = np.zeros(12)
+        self._nur = np.zeros(6)
+        self._absr = np.zeros(6)
+        self._vals = np.zeros(len(_CD_SRC))
+        self._MCD = np.zeros((6, 6))
+        self._eye6 = np.eye(6)
+        self._aff = np.zeros(12)
 
     def update(self, x: Array, d: Array) -> DiscreteModel:
         """Evaluate eqs 24-26 at the state ``x`` (12) and body-frame current ``d`` (6)."""
-        eta, nu = x[:6], x[6:]
-        nu_r = nu - d
-        CD = self.model.coriolis(nu_r) + self.model.damping(nu_r)
-        MCD = self._MinvT * CD  # M^-1 (C + D) T, M diagonal
-        self.A[:6, 6:] = J(eta) * self.dt
-        self.A[6:, 6:] = np.eye(6) - MCD
-        self.E[6:, :] = MCD
+        nu_r, v = self._nur, self._v
+        np.subtract(x[6:], d, out=nu_r)
+        # C(nu_r) + D(nu_r) entries: a, b of m2c and the damping diagonal
+        np.multiply(self._md, nu_r, out=v[:6])
+        np.abs(nu_r, out=self._absr)
+        np.multiply(self._dq, self._absr, out=v[6:])
+        v[6:] += self._dl
+        # M^-1 (C + D) T, M diagonal (the structural zeros of MCD stay 0)
+        np.multiply(self._cd_coef, v[self._cd_src], out=self._vals)
+        MCD = self._MCD
+        MCD.flat[self._cd_idx] = self._vals
+        np.subtract(self._eye6, MCD, out=self.Av)
+        self.Ev[...] = MCD
+        # J(eta) T (eqs 1-4, as kinematics.J), written into the R and T blocks of A
+        phi, th, psi = float(x[3]), float(x[4]), float(x[5])
+        cth = math.cos(th)
+        if abs(cth) < COS_THETA_MIN:
+            raise KinematicSingularityError(f"pitch theta = {th!r} rad is at the +-90 deg singularity")
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        sth = math.sin(th)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        tth = sth / cth
+        T = self.dt
+        self.A.flat[_J_IDX] = (
+            cpsi * cth * T, (-spsi * cphi + cpsi * sth * sphi) * T, (spsi * sphi + cpsi * cphi * sth) * T,
+            spsi * cth * T, (cpsi * cphi + sphi * sth * spsi) * T, (-cpsi * sphi + sth * spsi * cphi) * T,
+            -sth * T, cth * sphi * T, cth * cphi * T,
+            T, sphi * tth * T, cphi * tth * T,
+            0.0, cphi * T, -sphi * T,
+            0.0, sphi / cth * T, cphi / cth * T,
+        )
         if self.model.restoring_on:
-            self.e0[6:] = -self._MinvT[:, 0] * self.model.restoring(eta)
+            self.e0[6:] = -self._MinvT[:, 0] * self.model.restoring(x[:6])
         return self
 
     def affine(self, d: Array) -> Array:
