@@ -127,15 +127,14 @@ def _allowed_keys(loc: tuple[Any, ...]) -> list[str] | None:
         if isinstance(part, int):
             continue
         fields = getattr(model, "model_fields", None)
-        if fields is None:
-            return None
-        if part in fields:
-            ann = fields[part].annotation
-            model = _model_of(ann, None)
+        if fields is not None and part in fields:
+            # a model, or a union of models that the next part (its tag) resolves
+            model = fields[part].annotation
         else:  # a union tag, e.g. ('current', 'constant', ...)
             model = _model_of(model, part)
         if model is None:
             return None
+    model = _model_of(model, None)
     fields = getattr(model, "model_fields", None)
     return sorted(fields) if fields else None
 
