@@ -26,6 +26,7 @@ from typing import Annotated, Literal, Protocol
 
 import numpy as np
 from pydantic import BaseModel, Field
+from scipy.linalg.lapack import dposv
 
 from rovtrack._types import STRICT, Array, Vec6, Vec18, arr
 from rovtrack.discrete import DiscreteModel
@@ -136,19 +137,37 @@ class Eskf:
         """One predictor step with the current ``A_d``/``B_d`` (eqs 29-32).
 
         ``w`` is an optional known affine input (18), e.g. the restoring term.
+
+        With ``L = P K_d^T S^-1`` (``S = K_d P K_d^T + R``, ``R = R0/(1+theta0)``) the gain of
+        eq 31 is ``U = -A_d L`` and ``A_d + U K_d = A_d (I - L K_d)``; since
+        ``L S L^T = P K_d^T L^T``, eq 32 collapses exactly to::
+
+            P+ = (1 + theta0) A_d (P - L K_d P) A_d^T + Q_w
+
+        (the ``U R0 U^T`` term cancels the ``-L R L^T`` of the expanded product), and eq 29 to
+        ``z+ = A_d (z + L (y - K_d z)) + B_d u``. ``K_d = [I, 0]``: ``K_d P`` is the first six
+        rows of ``P``, so ``L^T`` is one 6x6 Cholesky solve (LAPACK ``dposv``).
         """
         P, Ad = self.P, self.Ad
+        Pr = P[:6, :]  # K_d P
         S = P[:6, :6] + self._R  # K_d P K_d^T + R0/(1+theta0)
-        L = np.linalg.solve(S, P[:6, :]).T  # P K_d^T S^-1 (S symmetric)
-        U = -Ad @ L  # eq 31
+        _, Lt, info = dposv(S, Pr)  # S^-1 K_d P = L^T
+        if info != 0:  # S not positive definite (never with R0 > 0): general solve
+            Lt = np.linalg.solve(S, Pr)
         innov = y - self.z[:6]
-        z = Ad @ self.z + self.Bd @ u - U @ innov  # eq 29, W_hat = 0 (eq 39-40, d_bar undefined)
+        zc = self.z + innov @ Lt  # z + L innov
+        z = Ad @ zc  # eq 29, W_hat = 0 (eq 39-40, d_bar undefined)
+        z += self.Bd @ u
         if w is not None:
             z += w
-        AUK = Ad.copy()
-        AUK[:, :6] += U  # A_d + U K_d
-        P = (1.0 + self.theta0) * (AUK @ P @ AUK.T) + U @ self.R0 @ U.T + self.Qw  # eq 32
-        self.P = 0.5 * (P + P.T)
+        M = P - Lt.T @ Pr  # P - L K_d P
+        Pn = Ad @ M
+        Pn = Pn @ Ad.T  # eq 32
+        Pn *= 1.0 + self.theta0
+        Pn += self.Qw
+        Pn += Pn.T
+        Pn *= 0.5
+        self.P = Pn
         self.z = z
         self.x_hat = z[:12]
         self.d_hat = z[12:]
