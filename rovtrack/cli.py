@@ -150,15 +150,16 @@ def _monte_carlo(
 def sweep_cmd(
     sweep_file: Annotated[Path, typer.Argument(help="sweep YAML file (base + grid)", show_default=False)],
     out: Annotated[
-        Path | None, typer.Option(help="output folder [default: results/sweeps/<sweep stem>/]")
+        Path | None, typer.Option(help="output folder (default: results/sweeps/<sweep stem>/)")
     ] = None,
     executor: Annotated[ExecutorKind, typer.Option(help="where the runs execute")] = ExecutorKind.local,
     scheduler: Annotated[
         str | None,
-        typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 [default: a LocalCluster]"),
+        typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 (default: a LocalCluster)"),
     ] = None,
     workers: Annotated[
-        int | None, typer.Option(min=1, help="local worker processes [default: usable CPUs]")
+        int | None,
+        typer.Option(min=1, help="worker processes, local or in the LocalCluster (default: usable CPUs)"),
     ] = None,
     keep_logs: Annotated[bool, typer.Option(help="also write runs/<point>/log.h5 per run")] = False,
     quiet: Annotated[bool, typer.Option(help="no progress bar or summary")] = False,
