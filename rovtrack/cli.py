@@ -210,5 +210,76 @@ def _sweep_summary(result: object, names: tuple[str, ...]) -> None:
     console.print("wrote " + ", ".join(str(p) for p in result.files.values()))
 
 
+@app.command("reproduce")
+def reproduce_cmd(
+    configs: Annotated[Path, typer.Option(help="folder of the paper scenarios")] = Path("configs"),
+    results: Annotated[Path, typer.Option(help="results folder (one sub-folder per run)")] = Path(
+        "results"
+    ),
+    jobs: Annotated[
+        int | None, typer.Option(help="worker processes [default: one per core]", min=1)
+    ] = None,
+    force: Annotated[bool, typer.Option(help="re-run even if config and code are unchanged")] = False,
+    set_: SetOpt = None,
+    report: Annotated[bool, typer.Option(help="build the report afterwards")] = True,
+) -> None:
+    """Run the 12 paper scenarios + 6 honest variants in parallel (unchanged ones are
+    skipped), then build the report. Exit 1 if a run failed."""
+    from rovtrack.reproduce import paper_jobs, reproduce
+
+    def show(r: object) -> None:
+        from rovtrack.reproduce import JobResult
+
+        assert isinstance(r, JobResult)
+        extra = f", diverged at t = {r.diverged_time:g} s" if r.diverged_time is not None else ""
+        note = f" ({r.seconds:.1f} s{extra})" if r.status == "ran" else f" ({r.message})"
+        console.print(f"{r.status:>7} {r.name}{note}", highlight=False, markup=False)
+
+    done = reproduce(paper_jobs(configs, set_ or []), results, jobs, force, show)
+    failed = [r for r in done if r.status == "failed"]
+    console.print(
+        f"{len(done)} runs: {sum(r.status == 'ran' for r in done)} ran, "
+        f"{sum(r.status == 'skipped' for r in done)} skipped, {len(failed)} failed"
+    )
+    if report:
+        _build_report(results, None, configs)
+    raise typer.Exit(code=1 if failed else 0)
+
+
+@app.command("report")
+def report_cmd(
+    results: Annotated[Path, typer.Argument(help="results folder")] = Path("results"),
+    out: Annotated[Path | None, typer.Option(help="output folder [default: RESULTS/report/]")] = None,
+    configs: Annotated[
+        Path, typer.Option(help="scenario folder (feasibility check when no run has a config)")
+    ] = Path("configs"),
+) -> None:
+    """Figures 4-13, Table 2, the sine table, the feasibility check and report.md from the
+    run folders. Builds what exists and lists what is missing; exit 1 if no run was found."""
+    raise typer.Exit(code=0 if _build_report(results, out, configs) else 1)
+
+
+def _build_report(results: Path, out: Path | None, configs: Path) -> bool:
+    from rovtrack.report import build
+
+    try:
+        res = build(results, out, configs)
+    except Exception as exc:  # the report must never end in a traceback
+        err_console.print(f"[red]error:[/red] report failed: {type(exc).__name__}: {exc}")
+        return False
+    if res.missing:
+        err_console.print(f"missing ({len(res.missing)}): {', '.join(res.missing)}",
+                          highlight=False, markup=False)
+    for p in res.problems:
+        err_console.print(f"  {p}", highlight=False, markup=False)
+    if not res.built:
+        err_console.print(f"[red]error:[/red] no run found in {results}: nothing to report "
+                          "(run `make reproduce` or `rovtrack reproduce`)")
+        return False
+    console.print(f"report: {len(res.found)} runs, {len(res.written)} files in {res.out} "
+                  f"(open {res.out / 'report.md'})", highlight=False)
+    return True
+
+
 def run() -> None:  # pragma: no cover
     app()
