@@ -99,7 +99,9 @@ class DaskPool:
             for fut in as_completed(futures):
                 try:
                     outcome: Any = fut.result()
-                except Exception as exc:  # the task raised or its worker died
+                except (KeyboardInterrupt, SystemExit):
+                    raise
+                except BaseException as exc:  # the task raised, was cancelled or its worker died
                     outcome = exc
                 yield index[fut.key], outcome
         finally:

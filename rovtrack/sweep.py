@@ -509,7 +509,10 @@ def build_table(sweep: SweepPlan, out_dir: str | Path) -> pd.DataFrame:
         row["wall_time"] = rec.get("wall_time", math.nan)
         rows.append(row)
     head = [*sweep.params, "point", "status", "error"]
-    cols = head + [c for c in metrics.COLUMNS if c not in head] + ["wall_time"]
+    cols = head + [c for c in metrics.COLUMNS if c not in head]
+    for row in rows:  # metrics beyond metrics.COLUMNS, in their order
+        cols += [c for c in row if c not in cols and c != "wall_time"]
+    cols.append("wall_time")
     return pd.DataFrame(rows, columns=cols)
 
 
