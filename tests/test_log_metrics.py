@@ -1,0 +1,159 @@
+"""Metrics on a synthetic SimLog against hand computations; HDF5 round trip; a diverged
+run is logged, truncated and still measured."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from rovtrack import metrics
+from rovtrack.cli import app
+from rovtrack.log import SimLog, read_h5, write_h5
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def _synthetic() -> SimLog:
+    """4 steps of 0.5 s; states at t = 0, 0.5, 1, 1.5, 2 with known position errors."""
+    n = 4
+    log = SimLog.allocate(n)
+    log.dt, log.name, log.seed, log.n_steps_planned = 0.5, "synthetic", 3, n
+    log.t[:] = 0.5 * np.arange(n)
+    log.ref[:] = 0.0
+    log.ref[:, :3] = [[1, 1, 1], [2, 2, 2], [0, 0, 0], [1, 0, 0], [5, 5, 5]]
+    # errors e = ref - x:  (3,4,0) (0,0,0) (1,2,2) (0,0,-6) (2,-3,6)
+    errs = np.array([[3, 4, 0], [0, 0, 0], [1, 2, 2], [0, 0, -6], [2, -3, 6]], dtype=float)
+    log.x[:] = 0.0
+    log.x[:, :3] = log.ref[:, :3] - errs
+    # attitude: one error of 0.1 rad that only appears after wrapping
+    log.x[3, 5] = 2 * np.pi - 0.1
+    log.x[4, 3] = 0.3
+    log.x[4, 4] = -0.4
+    log.tau[:] = [[3, 4, 0, 0, 0, 0], [0] * 6, [1, 2, 2, 0, 0, 0], [0, 0, 0, 0, 0, 5]]
+    log.h[:] = [[1, -7, 0, 0, 0, 0], [0] * 6, [0] * 6, [0, 0, 0, 2, 0, 0]]
+    log.thrust[:] = 0.0
+    log.thrust[2, 4] = -9.5
+    log.qp_status[:] = [0, 1, 0, 2]
+    log.qp_iterations[:] = [5, 100, 7, 0]
+    log.step_time[:] = [1e-3, 2e-3, 3e-3, 4e-3]
+    log.qp_time[:] = 1e-4
+    for name in ("x_hat", "y", "current", "current_body"):
+        getattr(log, name)[:] = 0.0
+    log.d_hat[:] = 0.0
+    return log
+
+
+NORMS = np.array([5.0, 0.0, 3.0, 6.0, 7.0])
+
+
+def test_metrics_whole_run_by_hand() -> None:
+    m = metrics.compute(_synthetic(), 0.0)
+    assert m["err_mean"] == pytest.approx(21.0 / 5)
+    assert m["err_rms"] == pytest.approx(math.sqrt((25 + 0 + 9 + 36 + 49) / 5))
+    assert m["err_max"] == 7.0
+    rx = math.sqrt((9 + 0 + 1 + 0 + 4) / 5)
+    ry = math.sqrt((16 + 0 + 4 + 0 + 9) / 5)
+    rz = math.sqrt((0 + 0 + 4 + 36 + 36) / 5)
+    assert m["rms_x"] == pytest.approx(rx)
+    assert m["rms_y"] == pytest.approx(ry)
+    assert m["rms_z"] == pytest.approx(rz)
+    assert m["rms_axis_mean"] == pytest.approx((rx + ry + rz) / 3)
+    assert m["err_mean_all"] == pytest.approx(21.0 / 5)
+    assert m["rms_axis_mean_all"] == pytest.approx((rx + ry + rz) / 3)
+    assert m["err_final"] == 7.0
+    att = np.array([0, 0, 0, 0.1, 0.5])  # |(-0.3, 0.4, 0)| = 0.5
+    assert m["att_err_rms"] == pytest.approx(math.sqrt(np.mean(att**2)))
+    assert m["att_err_max"] == pytest.approx(0.5)
+    assert m["tau_rms"] == pytest.approx(math.sqrt((25 + 0 + 9 + 25) / 4))
+    assert m["h_max_abs"] == 7.0
+    assert m["thrust_peak"] == 9.5
+    assert m["qp_failures"] == 2
+    assert m["qp_iter_mean"] == pytest.approx(112 / 4)
+    assert m["diverged"] == 0 and math.isnan(m["diverged_time"])
+    assert m["n_steps"] == 4 and m["n_steps_planned"] == 4
+    assert m["step_time_median"] == pytest.approx(2.5e-3)
+    assert m["step_time_p95"] == pytest.approx(1e-3 + 0.95 * 3 * 1e-3)  # linear interpolation
+    assert m["name"] == "synthetic" and m["seed"] == 3 and m["t_start"] == 0.0
+
+
+def test_metrics_window_t_start() -> None:
+    m = metrics.compute(_synthetic(), 1.0)  # states at t = 1, 1.5, 2
+    w = NORMS[2:]
+    assert m["err_mean"] == pytest.approx(w.mean())
+    assert m["err_rms"] == pytest.approx(math.sqrt(np.mean(w**2)))
+    assert m["err_max"] == 7.0
+    assert m["rms_x"] == pytest.approx(math.sqrt((1 + 0 + 4) / 3))
+    assert m["rms_z"] == pytest.approx(math.sqrt((4 + 36 + 36) / 3))
+    # the whole-run columns ignore the window
+    assert m["err_mean_all"] == pytest.approx(21.0 / 5)
+    assert m["t_start"] == 1.0
+
+
+def test_metrics_rms_axis_mean_below_rms_norm() -> None:
+    # PAPER_NOTES 18: for the same series, the per-axis RMS mean is below the norm's RMS
+    m = metrics.compute(_synthetic(), 0.0)
+    assert m["rms_axis_mean"] < m["err_rms"]
+
+
+def test_metrics_empty_window_is_nan() -> None:
+    m = metrics.compute(_synthetic(), 100.0)
+    assert math.isnan(m["err_mean"]) and math.isnan(m["err_rms"]) and math.isnan(m["rms_x"])
+
+
+def test_metrics_csv_round_trip(tmp_path: Path) -> None:
+    row = metrics.compute(_synthetic(), 0.0)
+    df = metrics.to_frame([row])
+    path = metrics.write_csv(df, tmp_path / "m.csv")
+    back = pd.read_csv(path)
+    assert list(back.columns) == list(metrics.COLUMNS)
+    assert back["err_rms"][0] == pytest.approx(row["err_rms"], rel=1e-15)
+    assert [p.name for p in tmp_path.iterdir()] == ["m.csv"]  # no temporary left
+
+
+def test_h5_round_trip(tmp_path: Path) -> None:
+    log = _synthetic()
+    log.config, log.version, log.git_commit = "seed: 3\n", "9.9", "abc"
+    log.versions = {"numpy": "x"}
+    path = write_h5(log, tmp_path / "log.h5")
+    assert [p.name for p in tmp_path.iterdir()] == ["log.h5"]
+    back = read_h5(path)
+    for name in ("t", "x", "tau", "h", "thrust", "qp_status", "qp_iterations", "step_time"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(log, name))
+    assert back.config == log.config and back.versions == log.versions
+    assert back.seed == 3 and back.git_commit == "abc" and back.dt == 0.5
+    with h5py.File(path) as f:
+        assert f["qp_status"].dtype == np.int8
+
+
+def test_truncate_keeps_n_plus_one_states() -> None:
+    log = _synthetic()
+    log.truncate(2)
+    assert log.n == 2 and log.x.shape == (3, 12) and log.ref.shape == (3, 6)
+    assert log.tau.shape == (2, 6) and log.qp_status.shape == (2,)
+
+
+def test_diverged_run_is_logged_truncated_and_measured(tmp_path: Path) -> None:
+    out = tmp_path / "div"
+    r = CliRunner().invoke(
+        app,
+        [
+            "run", str(CONFIGS / "spiral_random_clean.yaml"), "--out", str(out), "--quiet",
+            "--set", "sim.duration=5", "--set", "sim.divergence_error=0.001",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    log = read_h5(out / "log.h5")
+    assert log.diverged and "divergence_error" in log.diverged_reason
+    assert log.n < log.n_steps_planned == 10
+    assert log.x.shape == (log.n + 1, 12) and np.all(np.isfinite(log.x))
+    assert log.diverged_time == pytest.approx(log.n * 0.5)
+    df = pd.read_csv(out / "metrics.csv")
+    assert df["diverged"][0] == 1 and df["n_steps"][0] == log.n
+    assert df["diverged_time"][0] == pytest.approx(log.diverged_time)
+    assert df["err_final"][0] > 0.001
