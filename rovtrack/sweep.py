@@ -23,7 +23,8 @@ Outputs in the sweep's folder ``DIR``:
 * ``points/<key>.json``: one record per point, written atomically as the point completes;
   ``key`` hashes the resolved scenario (``Scenario.to_yaml()``) and the code version
   (rovtrack version + git commit). A re-run skips the points whose record exists, except
-  those that raised (status ``error``), which are retried. ``status`` is ``ok``,
+  those that raised (status ``error``), which are retried (with ``keep_logs``, also those
+  whose log is missing). ``status`` is ``ok``,
   ``diverged`` (metrics of the run up to the divergence, ``error`` gives the reason) or
   ``error`` (the exception; no metrics).
 * ``metrics.csv`` (and ``metrics.parquet`` if pyarrow is installed): the tidy table, one row
@@ -430,11 +431,11 @@ def run_sweep(
     for p in sweep.points:
         if p.key in tasks:
             continue
+        log_path = out / "runs" / p.key / "log.h5"
         rec = _read_record(points_dir / f"{p.key}.json")
-        if rec is not None and rec["status"] != "error":
+        if rec is not None and rec["status"] != "error" and (not keep_logs or log_path.is_file()):
             continue
-        log_path = str(out / "runs" / p.key / "log.h5") if keep_logs else None
-        tasks[p.key] = PointTask(p.key, p.scenario, log_path)
+        tasks[p.key] = PointTask(p.key, p.scenario, str(log_path) if keep_logs else None)
     n_unique = len({p.key for p in sweep.points})
     result = SweepResult(out, len(sweep.points), skipped=n_unique - len(tasks))
     out.mkdir(parents=True, exist_ok=True)

@@ -224,6 +224,11 @@ def test_diverged_and_raising_points_are_recorded(base, tmp_path, monkeypatch):
     assert "sim.divergence_error" in r.table["error"].iloc[0]
     assert r.table["diverged"].tolist() == [1, 0]
     assert all((tmp_path / "runs" / pt.key / "log.h5").is_file() for pt in p.points)
+    # asking for logs again re-runs only the point whose log is missing
+    (tmp_path / "runs" / p.points[1].key / "log.h5").unlink()
+    r = sweep.run_sweep(p, tmp_path, workers=1, keep_logs=True)
+    assert r.computed == 1 and (tmp_path / "runs" / p.points[1].key / "log.h5").is_file()
+    assert sweep.run_sweep(p, tmp_path, workers=1).computed == 0
 
     # an exception inside a run becomes an error record, not a crash
     def boom(scenario):
