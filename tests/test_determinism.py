@@ -6,6 +6,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from rovtrack.cli import app
@@ -82,3 +83,23 @@ def test_noise_statistics_and_current_per_run() -> None:
     assert np.all(np.abs(n.mean(axis=0)) < 0.1) and np.all(np.abs(n.std(axis=0) - 1) < 0.05)
     # resample: run -> one draw held over the whole run, zero angular part
     assert np.all(loop.current == loop.current[0]) and np.all(loop.current[:, 3:] == 0)
+
+
+def test_random_current_resampled_every_step() -> None:
+    loop = build(load_scenario(NOISY, ["sim.duration=500", "current.resample=step"]))
+    c = loop.current
+    assert len(np.unique(c[:, 0])) == len(c)
+    assert np.all(np.abs(c[:, :3].std(axis=0) - 0.3) < 0.03)
+
+
+def test_gauss_markov_current_statistics() -> None:
+    from rovtrack.currents import GaussMarkovCurrent
+
+    cur = GaussMarkovCurrent(sigma=[0.2, 0.3, 0.1], time_constant=5.0, mean=[0.1, 0, 0])
+    c = cur.series(100_000, 0.5, np.random.default_rng(1))
+    a = np.exp(-0.5 / 5.0)
+    np.testing.assert_allclose(c[:, :3].mean(axis=0), [0.1, 0, 0], atol=0.02)
+    np.testing.assert_allclose(c[:, :3].std(axis=0), [0.2, 0.3, 0.1], rtol=0.05)
+    d = c[:, 0] - 0.1
+    assert np.corrcoef(d[:-1], d[1:])[0, 1] == pytest.approx(a, abs=0.01)
+    assert np.all(c[:, 3:] == 0)

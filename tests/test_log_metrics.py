@@ -157,3 +157,92 @@ def test_diverged_run_is_logged_truncated_and_measured(tmp_path: Path) -> None:
     assert df["diverged"][0] == 1 and df["n_steps"][0] == log.n
     assert df["diverged_time"][0] == pytest.approx(log.diverged_time)
     assert df["err_final"][0] > 0.001
+
+
+# --- log semantics: replaying the logged loop ------------------------------------------------
+def _short_loop(*overrides: str):
+    from rovtrack.config import load_scenario
+    from rovtrack.simulate import build, run_loop
+
+    s = load_scenario(CONFIGS / "spiral_random.yaml", ["sim.duration=4", *overrides])
+    loop = build(s)
+    noise = loop.noise.copy()
+    return s, noise, run_loop(loop)
+
+
+def test_replay_plant_and_sensor() -> None:
+    from rovtrack.allocation import PseudoInverseAllocator
+    from rovtrack.plant import Plant
+    from rovtrack.vehicle import RovModel
+
+    s, noise, log = _short_loop()
+    plant = Plant(RovModel(s.vehicle), s.sim.dt, s.plant.integrator, s.plant.substeps,
+                  s.plant.dynamics)
+    T_r = PseudoInverseAllocator.from_config(s.allocation).T_r
+    F = np.array(s.noise.F)
+    for k in range(log.n):
+        # the plant is driven by T_r F_p = tau and the logged inertial current over step k
+        np.testing.assert_allclose(T_r @ log.thrust[k], log.tau[k], rtol=1e-9, atol=1e-9)
+        x1 = plant.step(log.x[k], T_r @ log.thrust[k], log.current[k])
+        np.testing.assert_allclose(log.x[k + 1], x1, rtol=1e-12, atol=1e-12)
+        # y(k) = K x(k) + F n(k)
+        np.testing.assert_allclose(log.y[k], log.x[k, :6] + F * noise[k], rtol=1e-14)
+        np.testing.assert_allclose(log.t[k], k * s.sim.dt)
+
+
+def test_replay_estimator() -> None:
+    from rovtrack.discrete import DiscreteModel
+    from rovtrack.estimator import Eskf
+    from rovtrack.vehicle import RovModel
+
+    s, _, log = _short_loop()
+    dm = DiscreteModel(RovModel(s.vehicle, restoring=s.plant.restoring), s.sim.dt)
+    x0 = np.r_[s.initial.eta, np.zeros(6)]
+    est = Eskf.from_config(s.estimator, x0)
+    for k in range(log.n):
+        # the estimate used at step k is z(k|k-1): made from y(0..k-1) only
+        scale = max(1.0, np.abs(est.z).max())
+        np.testing.assert_allclose(log.x_hat[k], est.x_hat, rtol=1e-9, atol=1e-12 * scale)
+        np.testing.assert_allclose(log.d_hat[k], est.d_hat, rtol=1e-9, atol=1e-12 * scale)
+        dm.update(log.x_hat[k], log.d_hat[k])
+        est.update(log.y[k], log.tau[k], dm, log.x[k + 1], log.current_body[k])
+
+
+def test_replay_controller() -> None:
+    from rovtrack.discrete import DiscreteModel
+    from rovtrack.mpc import QP_SOLVED, CondensedMpc
+    from rovtrack.vehicle import RovModel
+
+    s, _, log = _short_loop("mpc.noise_in_cost=false")
+    dm = DiscreteModel(RovModel(s.vehicle, restoring=s.plant.restoring), s.sim.dt)
+    N, dt = s.mpc.horizon, s.sim.dt
+    solved = 0
+    for k in range(log.n):
+        if log.qp_status[k] != QP_SOLVED:
+            continue
+        dm.update(log.x_hat[k], log.d_hat[k])
+        tau_prev = log.tau[k - 1] if k else np.zeros(6)
+        ref = s.trajectory.pose(dt * np.arange(k + 1, k + 1 + N))  # Y_d(k+1..k+N)
+        res = CondensedMpc(s.mpc).solve(dm, log.x_hat[k], log.d_hat[k], tau_prev, ref)
+        assert res.status == QP_SOLVED
+        np.testing.assert_allclose(log.h[k], res.h, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(log.tau[k], tau_prev + log.h[k], rtol=1e-12, atol=1e-9)
+        solved += 1
+    assert solved >= 4
+
+
+def test_ideal_estimator_sees_the_truth() -> None:
+    _, _, log = _short_loop("estimator.kind=ideal")
+    np.testing.assert_array_equal(log.x_hat, log.x[:-1])
+    np.testing.assert_allclose(log.d_hat, log.current_body, rtol=1e-14, atol=1e-15)
+    assert np.any(log.current_body != 0)
+
+
+def test_noise_in_cost_changes_only_noisy_runs() -> None:
+    _, _, on = _short_loop("mpc.noise_in_cost=true")
+    _, _, off = _short_loop("mpc.noise_in_cost=false")
+    assert not np.allclose(on.h[0], off.h[0])
+    _, _, on0 = _short_loop("mpc.noise_in_cost=true", "noise.F=0")
+    _, _, off0 = _short_loop("mpc.noise_in_cost=false", "noise.F=0")
+    np.testing.assert_array_equal(on0.h, off0.h)
+    np.testing.assert_array_equal(on0.x, off0.x)
