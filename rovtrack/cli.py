@@ -76,7 +76,8 @@ def run_cmd(
     seeds: Annotated[
         str | None,
         typer.Option(help="Monte Carlo: run these seeds (A:B = A..B-1, or a,b,c) in parallel; "
-                     "writes one metrics row per seed and summary.csv (mean, std, 95 % CI)"),
+                     "writes one metrics row per seed and summary.csv (mean, std, 95 % CI) "
+                     "(default folder: results/<config stem>_seeds/)"),
     ] = None,
     workers: Annotated[int | None, typer.Option(min=1, help="worker processes for --seeds")] = None,
 ) -> None:
@@ -139,7 +140,8 @@ def _monte_carlo(
         plan = sweep.monte_carlo_plan(config, sweep.parse_seeds(seeds), set_)
     except ConfigError as exc:
         raise _fail_config(exc) from None
-    out_dir = out if out is not None else Path("results") / config.stem
+    # beside, not inside, the single run's folder: its metrics.csv has one row per seed
+    out_dir = out if out is not None else Path("results") / f"{config.stem}_seeds"
     result = sweep.run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
     if not quiet:
         _sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max", "diverged"))
