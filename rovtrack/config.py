@@ -167,7 +167,16 @@ def format_errors(err: ValidationError) -> list[str]:
             msg = f"unknown key '{loc[-1]}'" + (f"; allowed: {', '.join(allowed)}" if allowed else "")
         elif e["type"] == "missing":
             msg = "required field is missing"
-        elif "input" in e and e["type"] not in ("union_tag_invalid",):
+        elif e["type"] in ("union_tag_invalid", "union_tag_not_found"):
+            # the field at fault is the discriminator itself, e.g. current.kind
+            ctx = e.get("ctx", {})
+            key = str(ctx.get("discriminator", "kind")).strip("'")
+            path = f"{path}.{key}"
+            if e["type"] == "union_tag_invalid":
+                msg = f"unknown {key} {ctx.get('tag')!r}; allowed: {ctx.get('expected_tags')}"
+            else:
+                msg = "required field is missing"
+        elif "input" in e:
             msg = f"{msg} (got {e['input']!r})"
         out.append(f"{path}: {msg}")
     return out
