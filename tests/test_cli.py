@@ -91,7 +91,7 @@ def test_run_bad_config_writes_nothing(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     "override, field",
-    [("mpc.horizon=0", "mpc.horizon"), ("mpc.nope=1", "mpc.nope"), ("current.kind=x", "current")],
+    [("mpc.horizon=0", "mpc.horizon"), ("mpc.nope=1", "mpc.nope"), ("current.kind=x", "current.kind")],
 )
 def test_run_bad_override_writes_nothing(tmp_path: Path, override: str, field: str) -> None:
     out_dir = tmp_path / "out"

@@ -159,9 +159,15 @@ def test_negative_duration_and_seed(tmp_path: Path) -> None:
 )
 def test_unknown_kind(tmp_path: Path, section: str, tags: list[str]) -> None:
     msg = str(_error(tmp_path, {section: {"kind": "tidal"}}))
-    assert section in msg and "kind" in msg and "tidal" in msg
+    assert f"{section}.kind: unknown kind 'tidal'" in msg
+    allowed = msg.split("allowed:")[1]
     for t in tags:
-        assert f"'{t}'" in msg
+        assert f"'{t}'" in allowed
+
+
+def test_missing_kind(tmp_path: Path) -> None:
+    msg = str(_error(tmp_path, {"current": {"velocity": [1, 2, 3]}}))
+    assert "current.kind: required field is missing" in msg
 
 
 def test_unknown_enum_value(tmp_path: Path) -> None:
@@ -289,7 +295,7 @@ def test_public_keys_settable(tmp_path: Path, override: str, check) -> None:
         ("noise.F=[1,2]", "noise.F"),
         ("sim.dt=0", "sim.dt"),
         ("seed=abc", "seed"),
-        ("current.kind=tidal", "current"),
+        ("current.kind=tidal", "current.kind"),
         ("current.velocity=[1,2]", "current"),
     ],
 )
