@@ -9,7 +9,7 @@ A sweep file (YAML)::
     grid:                            # every combination of these values is one run
       mpc.horizon: [10, 20, 30]
       current.kind: [none, constant]
-      seed: [0, 1, 2, 3]
+      seed: [0, 1, 2, 3]             # or {range: [0, 50]} for 0..49
 
 ``base`` is resolved against the sweep file's folder, as ``extends:`` is in a scenario (an
 absolute path is used as is). Overrides act like ``--set``: a dotted key sets one field, a
@@ -83,6 +83,7 @@ _KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 #: metric columns that are not summarised (identifiers, constants, timing)
 _NOT_SUMMARISED = ("name", "seed", "t_start", "n_steps_planned")
 #: modules that never change a run's result (left out of the source digest of a dirty tree)
+_MAX_PROBLEMS = 20
 _READERS = frozenset({"cli.py", "report.py", "reproduce.py", "feasibility.py"})
 
 
@@ -101,6 +102,23 @@ class SweepSpec(BaseModel):
     grid: dict[str, list[Any]] = Field(
         description="dotted key -> list of values; every combination is one run"
     )
+
+    @field_validator("grid", mode="before")
+    @classmethod
+    def _ranges(cls, v: Any) -> Any:
+        """``{range: [start, stop(, step)]}`` -> the integers of ``range(start, stop, step)``."""
+        if not isinstance(v, dict):
+            return v
+        out = dict(v)
+        for k, vals in v.items():
+            if isinstance(vals, dict) and list(vals) == ["range"]:
+                args = vals["range"]
+                if not (isinstance(args, list) and 2 <= len(args) <= 3
+                        and all(isinstance(a, int) and not isinstance(a, bool) for a in args)):
+                    raise ValueError(f"{k}: range takes [start, stop] or [start, stop, step] "
+                                     "integers")
+                out[k] = list(range(*args))
+        return out
 
     @field_validator("fixed", "grid")
     @classmethod
@@ -135,7 +153,11 @@ class Point:
 
     @property
     def label(self) -> str:
-        return ", ".join(f"{k}={json.dumps(v)}" for k, v in self.params.items())
+        return _label(self.params)
+
+
+def _label(params: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={json.dumps(v)}" for k, v in params.items())
 
 
 @dataclass(frozen=True)
@@ -230,7 +252,7 @@ def plan(
         overrides.sort(key=lambda kv: not kv[0].endswith(".kind"))  # stable: kinds first
         for k, v in overrides:
             _set_dotted(data, k, v)
-        label = ", ".join(f"{k}={json.dumps(v)}" for k, v in params.items())
+        label = _label(params)
         try:
             scenario = Scenario.model_validate(data)
         except ValidationError as exc:
@@ -243,10 +265,12 @@ def plan(
             continue
         points.append(Point(params, scenario, point_key(scenario, code)))
     if problems:
-        out = []
-        for msg, labels in problems.items():
-            eg = "; e.g. at " + labels[0] if labels[0] else ""
-            out.append(f"{msg} ({len(labels)} of {n_total} grid points{eg})")
+        out = [
+            f"{msg} ({len(labels)} of {n_total} grid points; e.g. at {labels[0]})"
+            for msg, labels in itertools.islice(problems.items(), _MAX_PROBLEMS)
+        ]
+        if len(problems) > _MAX_PROBLEMS:
+            out.append(f"... and {len(problems) - _MAX_PROBLEMS} more problems")
         raise ConfigError(source, out)
     return SweepPlan(source, spec, points, code)
 

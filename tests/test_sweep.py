@@ -126,6 +126,8 @@ def test_bad_grid_key_fails_before_any_run(tmp_path, grid, needle):
         ({"base": "nope.yaml", "grid": {"seed": [0]}}, "relative to the sweep file"),
         ({"base": str(BASE), "grid": {"mpc": [1], "mpc.horizon": [2]}}, "overlap"),
         ({"base": str(BASE), "grid": {"mpc horizon": [1]}}, "not a dotted key"),
+        ({"base": str(BASE), "grid": {"seed": {"range": [0]}}}, "range takes"),
+        ({"base": str(BASE), "grid": {"seed": 3}}, "grid.seed: Input should be a valid list"),
     ],
 )
 def test_bad_sweep_file(tmp_path, doc, needle):
@@ -135,6 +137,13 @@ def test_bad_sweep_file(tmp_path, doc, needle):
     assert res.exit_code == 2, res.output
     assert needle in res.output
     assert not (tmp_path / "out").exists()
+
+
+def test_grid_range(tmp_path):
+    f = _write_sweep(tmp_path, {"seed": {"range": [2, 8, 3]}, "mpc.horizon": [4]})
+    p = sweep.load_sweep(f, code="t")
+    assert [pt.params for pt in p.points] == [{"seed": 2, "mpc.horizon": 4},
+                                              {"seed": 5, "mpc.horizon": 4}]
 
 
 def test_base_is_relative_to_the_sweep_file():
