@@ -246,3 +246,54 @@ def test_noise_in_cost_changes_only_noisy_runs() -> None:
     _, _, off0 = _short_loop("mpc.noise_in_cost=false", "noise.F=0")
     np.testing.assert_array_equal(on0.h, off0.h)
     np.testing.assert_array_equal(on0.x, off0.x)
+
+
+# --- divergence paths end the run cleanly, with the log up to that point -------------------
+def _loop(*overrides: str):
+    from rovtrack.config import load_scenario
+    from rovtrack.simulate import build
+
+    s = load_scenario(CONFIGS / "spiral_random_clean.yaml", ["sim.duration=5", *overrides])
+    return build(s)
+
+
+def test_non_finite_estimate_diverges() -> None:
+    from rovtrack.simulate import run_loop
+
+    loop = _loop("noise.F=0.1")
+    loop.noise[3] = np.nan  # y(3) is NaN, so the estimate for step 4 is too
+    log = run_loop(loop)
+    assert log.diverged and log.diverged_reason == "non-finite estimate"
+    assert log.n == 4 and log.diverged_time == pytest.approx(2.0)
+    assert np.all(np.isfinite(log.x))  # the true state is fine
+    m = metrics.compute(log)
+    assert m["diverged"] == 1 and m["n_steps"] == 4 and np.isfinite(m["err_mean"])
+
+
+def test_non_finite_state_diverges() -> None:
+    from rovtrack.simulate import run_loop
+
+    loop = _loop()
+    loop.current[2] = np.inf
+    log = run_loop(loop)
+    assert log.diverged and log.diverged_reason == "non-finite true state"
+    assert log.n == 3 and log.x.shape == (4, 12)
+    assert np.all(np.isfinite(log.x[:3])) and not np.all(np.isfinite(log.x[3]))
+    m = metrics.compute(log)  # non-finite states are left out of the error statistics
+    assert np.isfinite(m["err_mean"]) and m["diverged"] == 1
+
+
+def test_pitch_singularity_diverges(tmp_path: Path) -> None:
+    out = tmp_path / "sing"
+    r = CliRunner().invoke(
+        app,
+        [
+            "run", str(CONFIGS / "spiral_random_clean.yaml"), "--out", str(out), "--quiet",
+            "--set", "sim.duration=5", "--set", f"initial.eta=[0,5,0,0,{np.pi / 2!r},0]",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    log = read_h5(out / "log.h5")
+    assert log.diverged and "singularity" in log.diverged_reason
+    assert log.n == 1 and log.qp_status[0] != 0
+    assert pd.read_csv(out / "metrics.csv")["diverged"][0] == 1
