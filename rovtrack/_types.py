@@ -16,6 +16,11 @@ STRICT = ConfigDict(extra="forbid", frozen=True)
 
 def _broadcast(n: int) -> Any:
     def f(v: Any) -> Any:
+        if isinstance(v, str):  # YAML 1.1 reads '1e-4' as a string; a number was meant
+            try:
+                v = float(v)
+            except ValueError:
+                return v
         if isinstance(v, int | float) and not isinstance(v, bool):
             return [float(v)] * n
         return v
