@@ -132,6 +132,14 @@ def test_scalar_broadcasts_to_vector(tmp_path: Path) -> None:
     assert s.noise.F == [0.1] * 6
 
 
+def test_exponent_scalar_in_a_file_broadcasts(tmp_path: Path) -> None:
+    # YAML 1.1 (PyYAML) reads 1e-4 without a dot as a string: it must still be a number
+    text = yaml.safe_dump(BASE) + "mpc: {Q_u: 1e-4, Q_y: [1e2, 1e2, 1e2, 1, 1, 1]}\n"
+    s = load_scenario(_write(tmp_path / "s.yaml", text))
+    assert s.mpc.Q_u == [1e-4] * 6 and s.mpc.Q_y == [100.0] * 3 + [1.0] * 3
+    assert "noise.F" in str(_error(tmp_path, {"noise": {"F": "abc"}}))
+
+
 @pytest.mark.parametrize("h", [-3, 0])
 def test_non_positive_horizon(tmp_path: Path, h: int) -> None:
     msg = str(_error(tmp_path, {"mpc": {"horizon": h}}))
