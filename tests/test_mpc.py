@@ -397,3 +397,13 @@ def test_discrete_model_is_one_euler_step_of_the_plant(
         dm.update(x, d)
         lin = dm.A @ x + dm.B @ tau + dm.affine(d)
         np.testing.assert_allclose(lin, plant.step(x, tau, v_c), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["linear", "affine", "real"])
+def test_infinite_bounds_equal_lqr(kind: str, rng: np.random.Generator) -> None:
+    """h_max = inf (YAML .inf) is a truly unconstrained QP for piqp."""
+    model, x0, d, tau_prev, y_ref, qy, qu = _case(rng, kind)
+    H_lqr = _lqr_sequence(model, x0, d, tau_prev, y_ref, qy, qu)
+    res = _mpc(len(y_ref), qy, qu, h_max=[np.inf] * 6).solve(model, x0, d, tau_prev, y_ref)
+    assert res.status == QP_SOLVED
+    np.testing.assert_allclose(res.H, H_lqr, rtol=1e-6, atol=1e-7 * np.abs(H_lqr).max())
