@@ -1,30 +1,17 @@
-"""Shared fixtures: a seeded generator and the path of a small valid scenario."""
+"""Shared test setup: one BLAS thread (small matrices; a shared 2-core machine) and a
+seeded generator."""
 
 from __future__ import annotations
 
 import os
-from pathlib import Path
-
-import numpy as np
-import pytest
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ROOT / "configs"
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
-
-
-@pytest.fixture
-def spiral_clean() -> Path:
-    """The shipped noise-free spiral scenario (run with a short --set sim.duration)."""
-    return CONFIGS / "spiral_random_clean.yaml"
-
-
-@pytest.fixture
-def spiral_noisy() -> Path:
-    return CONFIGS / "spiral_random.yaml"
