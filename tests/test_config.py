@@ -53,12 +53,24 @@ def test_minimal_scenario_is_valid(tmp_path: Path) -> None:
     assert s.mpc.horizon == 10 and s.current.kind == "none"
 
 
-@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.name)
+SHIPPED = sorted(p for p in CONFIGS.glob("*.yaml") if p.name != "paper_base.yaml")
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
 def test_shipped_configs_are_valid(path: Path) -> None:
-    if path.name == "paper_base.yaml":  # a partial file, only meant to be extended
-        pytest.skip("base file")
     s = load_scenario(path)
     assert s.name == path.stem
+
+
+def test_shipped_configs_include_the_required_two() -> None:
+    names = {p.name for p in SHIPPED}
+    assert {"spiral_random.yaml", "spiral_random_clean.yaml"} <= names
+
+
+def test_paper_base_alone_is_incomplete() -> None:
+    # a partial file, only meant to be extended: the scenario-specific fields are missing
+    with pytest.raises(ConfigError, match="sim.duration: required field is missing"):
+        load_scenario(CONFIGS / "paper_base.yaml")
 
 
 def test_unknown_top_level_key(tmp_path: Path) -> None:
