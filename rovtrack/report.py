@@ -47,6 +47,8 @@ from rovtrack.log import SimLog, read_h5  # noqa: E402
 from rovtrack.metrics import compute as compute_metrics  # noqa: E402
 from rovtrack.reproduce import CURRENTS, HONEST_SUFFIX, PAPER_SCENARIOS  # noqa: E402
 
+#: one feasibility case: (trajectory, current label, current [m/s] or None, result)
+Case = tuple[str, str, np.ndarray | None, feasibility.Feasibility]
 CURRENT_LABEL = {"none": "no current", "constant": "constant current", "random": "random current"}
 
 #: the paper's numbers (PAPER_NOTES "The paper's reported numbers"): (average, RMS) [m]
@@ -80,19 +82,29 @@ class FigureSpec:
 
 
 FIGURES = (
-    FigureSpec(4, "trajectories", "sine", False, "ROV trajectories for the 3D sine curve, without measurement noise"),
-    FigureSpec(5, "trajectories", "sine", True, "ROV trajectories for the 3D sine curve, with measurement noise"),
-    FigureSpec(6, "errors", "sine", False, "Position tracking errors, 3D sine curve, without measurement noise"),
-    FigureSpec(7, "errors", "sine", True, "Position tracking errors, 3D sine curve, with measurement noise"),
-    FigureSpec(8, "thrust", "sine", False, "Desired forces of the 7 thrusters, 3D sine curve (without noise)"),
-    FigureSpec(9, "trajectories", "spiral", False, "ROV trajectories for the 3D spiral curve, without measurement noise"),
-    FigureSpec(10, "trajectories", "spiral", True, "ROV trajectories for the 3D spiral curve, with measurement noise"),
-    FigureSpec(11, "errors", "spiral", False, "Position tracking errors, 3D spiral curve, without measurement noise"),
-    FigureSpec(12, "errors", "spiral", True, "Position tracking errors, 3D spiral curve, with measurement noise"),
-    FigureSpec(13, "thrust", "spiral", True, "Desired forces of the 7 thrusters, 3D spiral curve, with measurement noise"),
+    FigureSpec(4, "trajectories", "sine", False,
+               "ROV trajectories for the 3D sine curve, without measurement noise"),
+    FigureSpec(5, "trajectories", "sine", True,
+               "ROV trajectories for the 3D sine curve, with measurement noise"),
+    FigureSpec(6, "errors", "sine", False,
+               "Position tracking errors, 3D sine curve, without measurement noise"),
+    FigureSpec(7, "errors", "sine", True,
+               "Position tracking errors, 3D sine curve, with measurement noise"),
+    FigureSpec(8, "thrust", "sine", False,
+               "Desired forces of the 7 thrusters, 3D sine curve (without noise)"),
+    FigureSpec(9, "trajectories", "spiral", False,
+               "ROV trajectories for the 3D spiral curve, without measurement noise"),
+    FigureSpec(10, "trajectories", "spiral", True,
+               "ROV trajectories for the 3D spiral curve, with measurement noise"),
+    FigureSpec(11, "errors", "spiral", False,
+               "Position tracking errors, 3D spiral curve, without measurement noise"),
+    FigureSpec(12, "errors", "spiral", True,
+               "Position tracking errors, 3D spiral curve, with measurement noise"),
+    FigureSpec(13, "thrust", "spiral", True,
+               "Desired forces of the 7 thrusters, 3D spiral curve, with measurement noise"),
 )
 
-STYLE = {
+STYLE: dict[str, Any] = {
     "font.size": 8, "axes.titlesize": 8.5, "axes.labelsize": 8, "legend.fontsize": 7,
     "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.1, "figure.dpi": 100,
     "savefig.dpi": 200, "axes.grid": True, "grid.alpha": 0.3,
@@ -239,11 +251,12 @@ def _fmt(v: Any, digits: int = 4) -> str:
     if isinstance(v, int | np.integer):
         return str(v)
     if isinstance(v, float | np.floating):
-        if not math.isfinite(v):
+        x = float(v)
+        if not math.isfinite(x):
             return "–"
-        if abs(v) >= 1e5:
-            return f"{v:.{digits - 1}e}"
-        return f"{v:.{digits}g}"
+        if abs(x) >= 1e5:
+            return f"{x:.{digits - 1}e}"
+        return f"{x:.{digits}g}"
     return str(v)
 
 
@@ -261,7 +274,8 @@ def comparison_markdown(df: pd.DataFrame) -> str:
         "paper RMS", "ours rms_axis_mean", "ratio", "ours err_rms", "window [s]", "diverged",
     ]
     rows = []
-    for r in df.itertuples(index=False):
+    tuples: Any = df.itertuples(index=False)
+    for r in tuples:
         if r.status == "missing":
             rows.append([
                 CURRENT_LABEL[r.current], r.noise, _cost_label(r), r.paper_average_m,
@@ -318,7 +332,7 @@ def _vec(v: np.ndarray) -> str:
 
 def feasibility_cases(
     runs: dict[str, Run], configs: Path | None
-) -> list[tuple[str, str, np.ndarray | None, feasibility.Feasibility]]:
+) -> list[Case]:
     """(trajectory, current label, current, result) along each reference."""
     out = []
     for traj in ("sine", "spiral"):
@@ -341,7 +355,7 @@ def feasibility_cases(
     return out
 
 
-def feasibility_frame(cases: list[tuple[str, str, np.ndarray | None, feasibility.Feasibility]]) -> pd.DataFrame:
+def feasibility_frame(cases: list[Case]) -> pd.DataFrame:
     frames = []
     for traj, label, _cur, res in cases:
         df = res.frame()
@@ -357,7 +371,8 @@ def feasibility_markdown(df: pd.DataFrame) -> str:
         "bound h_max", "change / bound", "steps over bound", "steps to build tau_d(0)",
     ]
     rows = []
-    for r in df.itertuples(index=False):
+    tuples: Any = df.itertuples(index=False)
+    for r in tuples:
         over = f"**{r.steps_over}/{r.n_steps}**" if r.steps_over else f"0/{r.n_steps}"
         ratio = f"**{r.ratio:.2f}**" if r.ratio > 1 else f"{r.ratio:.2f}"
         rows.append([
@@ -524,7 +539,7 @@ def _fig_thrust(spec: FigureSpec, runs: dict[str, Run]) -> tuple[Any, int]:
     return fig, n_curves
 
 
-def _fig_feasibility(cases: list[tuple[str, str, np.ndarray | None, feasibility.Feasibility]]) -> Any:
+def _fig_feasibility(cases: list[Case]) -> Any:
     trajs = [c for c in ("sine", "spiral") if any(t == c for t, *_ in cases)]
     fig, axes = plt.subplots(1, len(trajs), figsize=(WIDTH, 2.8), squeeze=False, sharey=True)
     for ax, traj in zip(axes[0], trajs, strict=True):
@@ -541,8 +556,8 @@ def _fig_feasibility(cases: list[tuple[str, str, np.ndarray | None, feasibility.
     return fig
 
 
-def _save(fig: Any, out: Path, stem: str) -> list[Path]:
-    paths = [out / f"{stem}.png", out / f"{stem}.pdf"]
+def _save(fig: Any, out: Path, stem: str, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
+    paths = [out / f"{stem}.{ext}" for ext in formats]
     for p in paths:
         fig.savefig(p)
     plt.close(fig)
@@ -688,16 +703,28 @@ def _choices(runs: dict[str, Run], paper_md: str) -> str:
     )
 
 
+def _outputs(out: Path) -> list[Path]:
+    """Every file name :func:`build` may write (and so may replace) in ``out``."""
+    stems = [spec.stem for spec in FIGURES] + ["fig_feasibility"]
+    names = [f"{st}.{ext}" for st in stems for ext in ("png", "pdf")]
+    names += [f"{t}.{ext}" for t in ("table2_spiral", "table_sine", "feasibility")
+              for ext in ("csv", "md")]
+    return [out / n for n in [*names, "report.md"]]
+
+
 def build(
     results: Path, out: Path | None = None, configs: Path | None = None,
-    paper_md: Path | None = None,
+    paper_md: Path | None = None, formats: tuple[str, ...] = ("png", "pdf"),
 ) -> ReportResult:
     """Build everything that the runs in ``results`` allow (see the module docstring)."""
     results = Path(results)
     out = Path(out) if out is not None else results / "report"
     res = ReportResult(out)
     names = expected_runs()
-    runs = load_runs(results, names) if results.is_dir() else {n: Run(n, notes=["no results folder"]) for n in names}
+    if results.is_dir():
+        runs = load_runs(results, names)
+    else:
+        runs = {n: Run(n, notes=[f"{results} does not exist"]) for n in names}
     for n, r in runs.items():
         if _usable(r):
             res.found.append(n)
@@ -708,9 +735,11 @@ def build(
     if not res.found:
         return res
     out.mkdir(parents=True, exist_ok=True)
+    for old in _outputs(out):  # no stale figure survives a rebuild from fewer runs
+        old.unlink(missing_ok=True)
     runs = {n: r for n, r in runs.items() if _usable(r)}
 
-    with plt.rc_context(STYLE):
+    with plt.rc_context(STYLE):  # type: ignore[arg-type]
         figures: list[tuple[FigureSpec | None, str, str]] = []
         for spec in FIGURES:
             maker = {"trajectories": _fig_trajectories, "errors": _fig_errors,
@@ -725,11 +754,11 @@ def build(
                 plt.close(fig)
                 res.problems.append(f"Fig {spec.number}: no run to draw (all its scenarios missing)")
                 continue
-            res.written += _save(fig, out, spec.stem)
+            res.written += _save(fig, out, spec.stem, formats)
             figures.append((spec, spec.stem, spec.caption))
         cases = feasibility_cases(runs, configs)
         if cases:
-            res.written += _save(_fig_feasibility(cases), out, "fig_feasibility")
+            res.written += _save(_fig_feasibility(cases), out, "fig_feasibility", formats)
 
     tables: dict[str, pd.DataFrame] = {}
     md_tables: dict[str, str] = {}
@@ -758,7 +787,7 @@ def build(
 def _report_md(
     res: ReportResult, runs: dict[str, Run], tables: dict[str, pd.DataFrame],
     md_tables: dict[str, str], feas_md: str,
-    cases: list[tuple[str, str, np.ndarray | None, feasibility.Feasibility]],
+    cases: list[Case],
     figures: list[tuple[FigureSpec | None, str, str]], paper_link: str, results: Path,
 ) -> str:
     commits = sorted({r.log.git_commit for r in runs.values() if r.log is not None})
@@ -837,11 +866,11 @@ def _report_md(
             "it takes to build `tau_d(0)` from rest.\n"
         )
         verdicts = []
-        for traj, label, _c, r in cases:
-            worst = int(np.argmax(r.ratio))
+        for traj, label, _c, fr in cases:
+            worst = int(np.argmax(fr.ratio))
             verdicts.append(
-                f"- {traj}, {label}: **{'feasible' if r.feasible else 'infeasible'}** "
-                f"(worst axis {feasibility.AXES[worst]}: {r.ratio[worst]:.2f} x the bound)"
+                f"- {traj}, {label}: **{'feasible' if fr.feasible else 'infeasible'}** "
+                f"(worst axis {feasibility.AXES[worst]}: {fr.ratio[worst]:.2f} x the bound)"
             )
         L += verdicts
         L.append("\n" + feas_md + "\n")
