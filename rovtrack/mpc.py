@@ -25,14 +25,34 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Literal
+from enum import StrEnum
+from typing import Any, Protocol
 
 import numpy as np
 import piqp
+from numpy.lib.stride_tricks import as_strided
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field, model_validator
 
 from rovtrack._types import STRICT, Array, Vec6, arr
 from rovtrack.discrete import DiscreteModel
+
+
+class Formulation(StrEnum):
+    """How the QP is posed: both give the same increments (tests/test_mpc_sparse.py)."""
+
+    #: dense condensed QP in the 6N increments (this module), piqp.DenseSolver
+    condensed = "condensed"
+    #: states as variables, piqp.SparseSolver with the multistage KKT solver (mpc_sparse.py)
+    sparse = "sparse"
+    #: condensed for N < AUTO_SPARSE_HORIZON, sparse from there on
+    auto = "auto"
+
+
+#: ``formulation: auto`` switches to the sparse QP from this horizon on. Measured with
+#: ``make bench`` (benchmarks/README.md): the condensed QP grows like N^3 and the sparse one
+#: like N; they cross between N = 20 and N = 30 on the reference machine.
+AUTO_SPARSE_HORIZON = 25
 
 
 class MpcConfig(BaseModel):
@@ -55,6 +75,11 @@ class MpcConfig(BaseModel):
     max_iter: int = Field(default=100, ge=1, description="piqp iteration limit per solve")
     eps_abs: float = Field(default=1e-8, gt=0, description="piqp absolute tolerance")
     eps_rel: float = Field(default=1e-9, gt=0, description="piqp relative tolerance")
+    formulation: Formulation = Field(
+        default=Formulation.auto,
+        description="QP form: condensed (dense, 6N variables) | sparse (states as variables, "
+        f"multistage KKT) | auto (condensed below N = {AUTO_SPARSE_HORIZON}, else sparse)",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> MpcConfig:
@@ -72,6 +97,12 @@ class MpcConfig(BaseModel):
         lo = -hi if self.h_min is None else arr(self.h_min)
         return lo, hi
 
+    def resolved_formulation(self) -> Formulation:
+        """``condensed`` or ``sparse`` (``auto`` resolved by the horizon)."""
+        if self.formulation is Formulation.auto:
+            return Formulation.sparse if self.horizon >= AUTO_SPARSE_HORIZON else Formulation.condensed
+        return self.formulation
+
 
 QP_SOLVED = 0
 QP_MAX_ITER = 1
@@ -86,7 +117,59 @@ class MpcResult:
     H: Array  # (N, 6) the optimal increment sequence, zeros on fallback
     status: int  # QP_SOLVED, QP_MAX_ITER or QP_FAILED
     iterations: int
-    solve_time: float  # piqp's own run time [s]
+    solve_time: float  # wall time of piqp's update + solve calls [s]
+
+
+class Mpc(Protocol):
+    """What the closed loop needs from a controller (CondensedMpc, mpc_sparse.SparseMpc)."""
+
+    N: int
+    noise_in_cost: bool
+
+    def solve(
+        self, model: DiscreteModel, x0: Array, d: Array, tau_prev: Array, y_ref: Array,
+        y_offset: Array | None = None,
+    ) -> MpcResult: ...
+
+
+def make_mpc(cfg: MpcConfig) -> Mpc:
+    """The controller of ``cfg.formulation`` (``auto`` resolved by the horizon)."""
+    from rovtrack.mpc_sparse import SparseMpc
+
+    factories: dict[Formulation, type[CondensedMpc] | type[SparseMpc]] = {
+        Formulation.condensed: CondensedMpc,
+        Formulation.sparse: SparseMpc,
+    }
+    return factories[cfg.resolved_formulation()](cfg)
+
+
+def piqp_settings(settings: Any, cfg: MpcConfig) -> None:
+    """The solver settings shared by both formulations.
+
+    piqp's defaults otherwise, on purpose: ``preconditioner_reuse_on_update`` (keep the first
+    step's Ruiz scaling) saves ~25 us per step at N = 10 but changes the iterates, so the
+    results differ at the solver tolerance, not at round-off, and a diverging run (the
+    literal noisy scenarios) then fails QPs the default settings solve.
+    """
+    settings.max_iter, settings.eps_abs, settings.eps_rel = cfg.max_iter, cfg.eps_abs, cfg.eps_rel
+    settings.compute_timings = False
+
+
+def finish(
+    solver: Any, status: Any, t0: float, stride: int, lo: Array, hi: Array, N: int
+) -> MpcResult:
+    """``MpcResult`` from a finished piqp solve: the increments are ``x[::stride][:6]`` per
+    stage, clipped to the bounds (an interior-point iterate can overshoot them by ~eps)."""
+    t = time.perf_counter() - t0
+    res = solver.result
+    it = int(res.info.iter)
+    x = np.asarray(res.x)
+    if status == piqp.PIQP_SOLVED and np.isfinite(x).all():
+        H = x.reshape(N, stride)[:, :6] if stride != 6 else x.reshape(N, 6)
+        H = np.clip(H, lo, hi)
+        return MpcResult(H[0].copy(), H, QP_SOLVED, it, t)
+    code = QP_MAX_ITER if status == piqp.PIQP_MAX_ITER_REACHED else QP_FAILED
+    return MpcResult(np.zeros(6), np.zeros((N, 6)), code, it, t)
 
 
 class CondensedMpc:
@@ -94,30 +177,101 @@ class CondensedMpc:
 
     Solve failure (status other than solved) falls back to ``h = 0``: the previous thrust
     is held. The failure is counted in the log, never raised.
+
+    Two builds give the same ``(P, q)`` up to round-off: a generic one for any ``A, B``
+    (``model.A``, ``model.B``, ``model.affine``), and, for a model with ``structured = True``
+    (:class:`~rovtrack.discrete.DiscreteModel`: ``A = [[I, G], [0, A_v]]``, ``B = [0; B_v]``),
+    one on the 6x6 blocks. There ``K A^l B = G sum_{j<l} A_v^j B_v``, so ``S_0 = K B = 0`` and
+    ``S_m = G sum_{l=1}^{m} sum_{j<l} A_v^j B_v`` (two cumulative sums of the powers of
+    ``A_v``); the free response is ``p_{i+1} = p_0 + G sum_{l<=i} v_l`` with
+    ``v_l = A_v^l v_0 + sum_{j<l} A_v^j c_v``; and the Hessian is assembled from the
+    block-Toeplitz structure of ``Theta``: block ``(a, b)``, ``a <= b``, of ``Theta^T Q Theta``
+    is ``sum_{k=0}^{N-1-b} S_{k+b-a}^T Q_y S_k``, a cumulative sum along each block diagonal
+    (N^2 products of 6x6 blocks instead of a (6N)^3 product).
     """
 
     def __init__(self, cfg: MpcConfig) -> None:
         N = cfg.horizon
         self.N = N
+        self.cfg = cfg
         self.noise_in_cost = cfg.noise_in_cost
         self.qy = np.tile(arr(cfg.Q_y), N)  # diag of Qbar_y (eq 61, N blocks)
         self.qu = np.tile(arr(cfg.Q_u), N)  # diag of Qbar_u (eq 62, N blocks)
         lo, hi = cfg.bounds()
+        self.lo, self.hi = lo, hi
         self.H_min = np.tile(lo, N)  # eq 58
         self.H_max = np.tile(hi, N)  # eq 57
-        self.Theta = np.zeros((6 * N, 6 * N))
-        self._T4 = self.Theta.reshape(N, 6, N, 6)
+        self._Theta = np.zeros((6 * N, 6 * N))
+        self._T4 = self._Theta.reshape(N, 6, N, 6)
         ii, jj = np.tril_indices(N)
         self._ii, self._jj, self._dd = ii, jj, ii - jj
-        self._S = np.zeros((N, 6, 6))
-        self._Yfree = np.zeros((N, 6))
         self._diag = np.diag_indices(6 * N)
-        self.settings = (cfg.max_iter, cfg.eps_abs, cfg.eps_rel)
         self._solver: piqp.DenseSolver | None = None
+        # --- buffers of the structured build (allocated once) ---
+        n6 = 6 * N
+        # Zf = [0 (N-1 blocks); S_0..S_{N-1}; 0 (N blocks)]: S and its zero-padded
+        # continuation are views, and Theta4[i, :, j, :] = S_{i-j} is a strided view
+        self._Zf = np.zeros((3 * N - 1, 6, 6))
+        self._S = self._Zf[N - 1 : 2 * N - 1]
+        self._Spad = self._Zf[N - 1 :]
+        s0, s1, s2 = self._Zf.strides
+        toeplitz = as_strided(self._S, shape=(N, N, 6, 6), strides=(s0, -s0, s1, s2))
+        self._toeplitz = toeplitz.transpose(0, 2, 1, 3)  # (N, 6, N, 6) like Theta
+        self._theta_from_S = False
+        self._Yfree = np.zeros((N, 6))
+        # Krylov blocks X[j] = A_v^j [B_v | v_0 | c_v] and the weights of their sums:
+        # W1[i, j] = 1 (j <= i), W2[i, j] = max(i - j, 0)
+        self._X = np.zeros((N, 6, 8))
+        self._X48 = self._X.reshape(N, 48)
+        ij = np.arange(N)[:, None] - np.arange(N)[None, :]
+        self._W12 = np.vstack([(ij >= 0).astype(float), np.maximum(ij, 0).astype(float)])
+        self._Y = np.zeros((2 * N, 48))
+        self._cvec = np.zeros((N, 6))
+        self._cv = np.zeros(6)
+        # Hessian: T[d, k] = S_{k+d}^T (2 Q_y) S_k (S_m = 0 for m >= N); block (a, b = a + d)
+        # of 2 Theta^T Qbar_y Theta is CT[d, N-1-b] = sum_{k <= N-1-b} T[d, k]
+        self._kd = np.arange(N)[:, None] + np.arange(N)[None, :]
+        self._SL = np.zeros((N, N, 6, 6))
+        self._QS = np.zeros((N, 6, 6))
+        self._T = np.zeros((N, N, 6, 6))
+        self._CT = np.zeros((N, N, 6, 6))
+        self._Ltri = np.tril(np.ones((N, N)))
+        self._Pmap = self._hessian_map(N)
+        self._Avc = np.zeros((6, 6))
+        self._Pc = np.zeros((n6, n6))  # C-ordered, exactly symmetric
+        self._P = self._Pc.T  # the same matrix, Fortran-ordered for piqp (no copy)
+        self._qy2 = 2.0 * arr(cfg.Q_y)
+        self._Qu2 = np.diag(2.0 * arr(cfg.Q_u))
+        self._err = np.zeros((N, 6))
+        self._epad = np.zeros((2 * N, 6))
+        self._Eg = np.zeros((N, N, 6))
+        self._q = np.zeros((N, 6))
+
+    @staticmethod
+    def _hessian_map(N: int) -> NDArray[np.intp]:
+        """Flat index into ``CT (N, N, 6, 6)`` of every entry of ``P (6N, 6N)``.
+
+        Entry ``(6a + r, 6b + c)`` with ``(a, r) <= (b, c)`` is ``CT[b-a, N-1-b, r, c]``; the
+        others are read transposed, so ``P`` is exactly symmetric by construction.
+        """
+        a, r, b, c = np.meshgrid(*(np.arange(n) for n in (N, 6, N, 6)), indexing="ij")
+        upper = (a < b) | ((a == b) & (r <= c))
+        A_, R_ = np.where(upper, a, b), np.where(upper, r, c)
+        B_, C_ = np.where(upper, b, a), np.where(upper, c, r)
+        flat = (((B_ - A_) * N + (N - 1 - B_)) * 6 + R_) * 6 + C_
+        return flat.reshape(6 * N, 6 * N)
+
+    @property
+    def Theta(self) -> Array:
+        """``Theta = Kbar U`` (6N x 6N) of the last build (eq 46)."""
+        if self._theta_from_S:
+            np.copyto(self._T4, self._toeplitz)
+            self._theta_from_S = False
+        return self._Theta
 
     def _new_solver(self, P: Array, q: Array) -> piqp.DenseSolver:
         s = piqp.DenseSolver()
-        s.settings.max_iter, s.settings.eps_abs, s.settings.eps_rel = self.settings
+        piqp_settings(s.settings, self.cfg)
         s.setup(P, q, None, None, None, None, None, self.H_min, self.H_max)
         return s
 
@@ -125,7 +279,19 @@ class CondensedMpc:
         self, model: DiscreteModel, x0: Array, d: Array, tau_prev: Array, y_ref: Array,
         y_offset: Array | None = None,
     ) -> tuple[Array, Array]:
-        """The QP data ``(P, q)`` of eqs 69-72 (P returned Fortran-ordered for piqp)."""
+        """The QP data ``(P, q)`` of eqs 69-72 (P Fortran-ordered for piqp).
+
+        For a structured model ``P`` and ``q`` are internal buffers, overwritten by the
+        next call: copy them to keep them.
+        """
+        if getattr(model, "structured", False):
+            return self._build_structured(model, x0, d, tau_prev, y_ref, y_offset)
+        return self._build_generic(model, x0, d, tau_prev, y_ref, y_offset)
+
+    def _build_generic(
+        self, model: DiscreteModel, x0: Array, d: Array, tau_prev: Array, y_ref: Array,
+        y_offset: Array | None,
+    ) -> tuple[Array, Array]:
         A, B = model.A, model.B
         N, S = self.N, self._S
         # S_m = K sum_{l<=m} A^l B  (blocks of Theta = Kbar U, eq 46)
@@ -137,6 +303,7 @@ class CondensedMpc:
             cum += W
             S[m] = cum[:6]
         self._T4[self._ii, :, self._jj, :] = S[self._dd]
+        self._theta_from_S = False
         # free response Y_free = Kbar (Abar x0 + Bbar tau_prev + Ebar d_bar)  (eqs 43-45, 49-50)
         drift = B @ tau_prev + model.affine(d)
         x = x0
@@ -147,12 +314,58 @@ class CondensedMpc:
         err = (Yf - y_ref).ravel()
         if y_offset is not None:  # eqs 65-67: realised noise F n(k) in the predicted output
             err += np.tile(y_offset, N)
-        QT = self.qy[:, None] * self.Theta
-        P = self.Theta.T @ QT
+        QT = self.qy[:, None] * self._Theta
+        P = self._Theta.T @ QT
         P[self._diag] += self.qu
         P *= 2.0
         q = 2.0 * (QT.T @ err)
         return np.asfortranarray(P), q
+
+    def _build_structured(
+        self, model: DiscreteModel, x0: Array, d: Array, tau_prev: Array, y_ref: Array,
+        y_offset: Array | None,
+    ) -> tuple[Array, Array]:
+        N = self.N
+        G, Av, Bv = model.G, model.Av, model.Bv
+        # Krylov blocks X[j] = A_v^j [B_v | v_0 | c_v], c_v = B_v tau_prev + E_v d + e0_v
+        X, cv = self._X, self._cv
+        np.dot(Bv, tau_prev, out=cv)
+        cv += model.Ev @ d
+        cv += model.e0[6:]
+        X0 = X[0]
+        X0[:, :6] = Bv
+        X0[:, 6] = x0[6:]
+        X0[:, 7] = cv
+        Avc = self._Avc
+        Avc[...] = Av
+        for j in range(1, N):
+            np.dot(Avc, X[j - 1], out=X[j])
+        # Y[:N] = sum_{j<=i} X[j], Y[N:] = sum_{j<i} (i - j) X[j]
+        Y = np.matmul(self._W12, self._X48, out=self._Y)
+        Y2 = Y[N:].reshape(N, 6, 8)
+        S = self._S
+        np.matmul(G, Y2[:, :, :6], out=S)  # S_m = G sum_{j<m} (m - j) A_v^j B_v, S_0 = 0
+        self._theta_from_S = True
+        # free response p_{i+1} = p_0 + G (sum_{j<=i} A_v^j v_0 + sum_{j<i} (i - j) A_v^j c_v)
+        cvec = np.add(Y[:N, 6::8], Y[N:, 7::8], out=self._cvec)
+        Yf = np.matmul(cvec, G.T, out=self._Yfree)
+        Yf += x0[:6]
+        err = np.subtract(Yf, y_ref, out=self._err)
+        if y_offset is not None:  # eqs 65-67: realised noise F n(k) in the predicted output
+            err += y_offset
+        # Hessian P = 2 (Theta^T Qbar_y Theta + Qbar_u) from the block-Toeplitz structure
+        QS = np.multiply(self._qy2[:, None], S, out=self._QS)
+        SL = np.take(self._Spad, self._kd, axis=0, out=self._SL)
+        T = np.matmul(SL.transpose(0, 1, 3, 2), QS, out=self._T)
+        T[0, 0] = self._Qu2  # T[0, 0] = S_0^T Q S_0 = 0: carries 2 Q_u into every diagonal block
+        CT = np.matmul(self._Ltri, T.reshape(N, N, 36), out=self._CT.reshape(N, N, 36))
+        np.take(CT.reshape(-1), self._Pmap, out=self._Pc)
+        # q = 2 Theta^T Qbar_y (Y_free - Y_d) (eqs 71-72): q_j = sum_m S_m^T e_{j+m}
+        ep = self._epad
+        np.multiply(err, self._qy2, out=ep[:N])
+        Eg = np.take(ep, self._kd, axis=0, out=self._Eg)
+        q = np.matmul(Eg.reshape(N, 6 * N), S.reshape(6 * N, 6), out=self._q)
+        return self._P, q.reshape(6 * N)
 
     def solve(
         self, model: DiscreteModel, x0: Array, d: Array, tau_prev: Array, y_ref: Array,
@@ -174,14 +387,4 @@ class CondensedMpc:
             self._solver = None
             return MpcResult(np.zeros(6), np.zeros((self.N, 6)), QP_FAILED, 0,
                              time.perf_counter() - t0)
-        res = self._solver.result
-        it = int(res.info.iter)
-        x = np.asarray(res.x)
-        if status == piqp.PIQP_SOLVED and np.all(np.isfinite(x)):
-            H = np.clip(x, self.H_min, self.H_max).reshape(self.N, 6)
-            return MpcResult(H[0].copy(), H, QP_SOLVED, it, float(res.info.run_time))
-        code = QP_MAX_ITER if status == piqp.PIQP_MAX_ITER_REACHED else QP_FAILED
-        return MpcResult(np.zeros(6), np.zeros((self.N, 6)), code, it, float(res.info.run_time))
-
-
-Formulation = Literal["condensed"]
+        return finish(self._solver, status, t0, 6, self.lo, self.hi, self.N)

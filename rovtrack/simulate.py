@@ -31,7 +31,7 @@ from rovtrack.discrete import DiscreteModel
 from rovtrack.estimator import Eskf, EskfConfig, Estimator, IdealEstimator
 from rovtrack.kinematics import COS_THETA_MIN, KinematicSingularityError
 from rovtrack.log import SimLog
-from rovtrack.mpc import CondensedMpc
+from rovtrack.mpc import Mpc, make_mpc
 from rovtrack.plant import Plant
 from rovtrack.provenance import git_commit, versions
 from rovtrack.sensors import Sensor
@@ -48,7 +48,7 @@ class ClosedLoop:
     discrete: DiscreteModel
     sensor: Sensor
     estimator: Estimator
-    mpc: CondensedMpc
+    mpc: Mpc  # CondensedMpc or SparseMpc, by mpc.formulation
     allocator: PseudoInverseAllocator
     current: Array  # (n, 6) inertial current series
     noise: Array  # (n, 6) standard-normal measurement noise series
@@ -83,7 +83,7 @@ def build(scenario: Scenario) -> ClosedLoop:
         discrete=DiscreteModel(model, dt),
         sensor=sensor,
         estimator=estimator,
-        mpc=CondensedMpc(s.mpc),
+        mpc=make_mpc(s.mpc),
         allocator=PseudoInverseAllocator.from_config(s.allocation),
         current=current,
         noise=noise,
