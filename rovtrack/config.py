@@ -156,11 +156,35 @@ def _model_of(ann: Any, tag: str | None) -> Any:
     return None
 
 
+def _display_path(loc: tuple[Any, ...]) -> str:
+    """Dotted field path of a pydantic error location, without the union tags pydantic
+    inserts (``current.constant.velocity`` -> ``current.velocity``)."""
+    parts: list[str] = []
+    node: Any = Scenario  # a model class, a union annotation of models, or None
+    for part in loc:
+        if isinstance(part, str) and node is not None:
+            is_model = isinstance(node, type) and issubclass(node, BaseModel)
+            if not is_model:  # a tagged union: this part is the tag
+                tagged = _model_of(node, part)
+                if tagged is not None:
+                    node = tagged
+                    continue
+            fields = getattr(node, "model_fields", None)
+            if fields and part in fields:
+                ann = fields[part].annotation
+                variants = _variants(ann)
+                node = variants[0] if len(variants) == 1 else (ann if variants else None)
+            else:
+                node = None
+        parts.append(str(part))
+    return ".".join(parts) or "<root>"
+
+
 def format_errors(err: ValidationError) -> list[str]:
     out = []
     for e in err.errors():
         loc = tuple(e["loc"])
-        path = ".".join(str(p) for p in loc) or "<root>"
+        path = _display_path(loc)
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
             allowed = _allowed_keys(loc[:-1])
@@ -262,6 +286,14 @@ def scenario_from_dict(data: dict[str, Any], source: str, default_name: str = ""
     data = dict(data)
     if not data.get("name") and default_name:
         data["name"] = default_name
+    # a tagged section given without ``kind`` (e.g. only ``--set estimator.theta0=...``)
+    # is of the field's default kind
+    for name, f in Scenario.model_fields.items():
+        section = data.get(name)
+        if isinstance(section, dict) and "kind" not in section and len(_variants(f.annotation)) > 1:
+            default = f.get_default(call_default_factory=True)
+            if isinstance(default, BaseModel):
+                data[name] = {"kind": getattr(default, "kind"), **section}
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:

@@ -90,11 +90,11 @@ def test_unknown_nested_key(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "extra, path, allowed",
     [
-        ({"current": {"kind": "random", "sigmaa": 1}}, "current.random.sigmaa",
+        ({"current": {"kind": "random", "sigmaa": 1}}, "current.sigmaa",
          ["kind", "mean", "resample", "sigma"]),
-        ({"current": {"kind": "constant", "foo": 1}}, "current.constant.foo", ["velocity"]),
-        ({"trajectory": {"kind": "sine", "ampl": 1}}, "trajectory.sine.ampl", ["amplitude"]),
-        ({"estimator": {"kind": "eskf", "theta": 1}}, "estimator.eskf.theta", ["theta0", "R0"]),
+        ({"current": {"kind": "constant", "foo": 1}}, "current.foo", ["velocity"]),
+        ({"trajectory": {"kind": "sine", "ampl": 1}}, "trajectory.ampl", ["amplitude"]),
+        ({"estimator": {"kind": "eskf", "theta": 1}}, "estimator.theta", ["theta0", "R0"]),
         ({"vehicle": {"mass": 1}}, "vehicle.mass", ["m", "X_udot"]),
     ],
 )
@@ -131,7 +131,7 @@ def test_wrong_type(tmp_path: Path, extra: dict, path: str, hint: str) -> None:
         ({"mpc": {"Q_y": [1, 1, 1, 1, 1]}}, "mpc.Q_y"),
         ({"mpc": {"h_max": [1] * 7}}, "mpc.h_max"),
         ({"initial": {"eta": [0, 0, 0]}}, "initial.eta"),
-        ({"estimator": {"kind": "eskf", "P0": [1] * 12}}, "estimator.eskf.P0"),
+        ({"estimator": {"kind": "eskf", "P0": [1] * 12}}, "estimator.P0"),
     ],
 )
 def test_wrong_vector_length(tmp_path: Path, extra: dict, path: str) -> None:
@@ -185,9 +185,22 @@ def test_unknown_kind(tmp_path: Path, section: str, tags: list[str]) -> None:
         assert f"'{t}'" in allowed
 
 
-def test_missing_kind(tmp_path: Path) -> None:
+def test_missing_kind_takes_the_default_kind(tmp_path: Path) -> None:
+    # without ``kind`` a section is of the field's default kind (current: none), so a field
+    # of another kind is an unknown key of that default kind
     msg = str(_error(tmp_path, {"current": {"velocity": [1, 2, 3]}}))
-    assert "current.kind: required field is missing" in msg
+    assert "current.velocity: unknown key 'velocity'; allowed: kind" in msg
+
+
+def test_override_of_a_section_the_file_does_not_have(tmp_path: Path) -> None:
+    data = {
+        "sim": {"duration": 5.0},
+        "initial": {"eta": [0, 5, 0, 0, 0, 0]},
+        "trajectory": {"kind": "spiral"},
+    }
+    f = _write(tmp_path / "minimal.yaml", data)
+    s = load_scenario(f, ["estimator.theta0=0.1"])
+    assert s.estimator.kind == "eskf" and s.estimator.theta0 == 0.1
 
 
 def test_unknown_enum_value(tmp_path: Path) -> None:
