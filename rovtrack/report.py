@@ -603,7 +603,7 @@ def _summary_lines(tables: dict[str, pd.DataFrame]) -> list[str]:
                 f"- **{traj}, without noise**: err_mean "
                 f"{_span(clean.err_mean_m.min(), clean.err_mean_m.max(), unit=' m')} against the "
                 f"paper's {_span(clean.paper_average_m.min(), clean.paper_average_m.max(), 'g', ' m')}"
-                f" ({_span(clean.ratio_mean.min(), clean.ratio_mean.max(), '.3g', 'x')}); "
+                f" (ours / paper: {_span(clean.ratio_mean.min(), clean.ratio_mean.max())}); "
                 f"{int(clean.diverged.sum())} of {len(clean)} runs diverged."
             )
         if not noisy.empty:
@@ -738,6 +738,11 @@ def build(
     for old in _outputs(out):  # no stale figure survives a rebuild from fewer runs
         old.unlink(missing_ok=True)
     runs = {n: r for n, r in runs.items() if _usable(r)}
+    for n, r in runs.items():
+        label = r.scenario.provenance.label if r.scenario is not None else None
+        if label is not None and not n.endswith(HONEST_SUFFIX) and label != "paper":
+            res.problems.append(f"{n}: provenance.label is '{label}', not 'paper': not the "
+                                "paper's literal settings")
 
     with plt.rc_context(STYLE):  # type: ignore[arg-type]
         figures: list[tuple[FigureSpec | None, str, str]] = []
@@ -777,7 +782,10 @@ def build(
         feas_md = feasibility_markdown(fdf)
         _write_text(out / "feasibility.md", feas_md + "\n", res)
 
-    paper_md = paper_md if paper_md is not None else Path("docs/paper.md")
+    if paper_md is None:
+        candidates = [Path.cwd() / "docs" / "paper.md",
+                      Path(__file__).resolve().parents[1] / "docs" / "paper.md"]
+        paper_md = next((c for c in candidates if c.is_file()), candidates[0])
     link = Path(os.path.relpath(paper_md.resolve(), out.resolve())).as_posix()
     md = _report_md(res, runs, tables, md_tables, feas_md, cases, figures, link, results)
     _write_text(out / "report.md", md, res)
@@ -817,9 +825,10 @@ def _report_md(
         "barely moves and errors grow to metres and tens of metres (note 12); the sine is "
         "not trackable at all within `|h| <= h_max` (feasibility check below, note 20); a "
         "5 m initial offset cannot be removed in 5 s with 300 N per step against about "
-        "7,400 kg of surge mass (note 19). The estimator weights (notes 6-8: `theta0 = 1e-6` "
-        "inflates the disturbance process noise a million-fold, `R0` is 50-180x below the "
-        "simulated noise variance) are the likely reason the noisy runs blow up."
+        "7,400 kg of surge mass (note 19). The noisy runs end where the run is declared "
+        "diverged; the logged reason is below (PAPER_NOTES 6-8 discuss the ESKF's weights: "
+        "`theta0 = 1e-6` inflates the disturbance process noise a million-fold, `R0` is "
+        "50-180x below the simulated noise variance).\n"
     )
     L += _divergence_lines(runs)
     L += _honest_lines(tables)
@@ -842,9 +851,9 @@ def _report_md(
         "completeness.\n"
         "- Window: `t >= metrics.t_start` (0 s here: the whole run, including the initial "
         "transient) up to the last state; the paper's window is unclear (note 18). For a "
-        "diverged run the metrics are over the states before the divergence only, which "
-        "makes them *smaller* than a full run's would be: read them with the divergence "
-        "time. Ratio = ours / paper.\n"
+        "diverged run the metrics are over the states before the divergence only (mostly "
+        "the initial transient), so they are not comparable with a full run's: read them "
+        "with the divergence time. Ratio = ours / paper.\n"
     )
     diverged = [(n, r) for n, r in runs.items() if r.diverged]
     if diverged:
