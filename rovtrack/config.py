@@ -293,7 +293,7 @@ def scenario_from_dict(data: dict[str, Any], source: str, default_name: str = ""
         if isinstance(section, dict) and "kind" not in section and len(_variants(f.annotation)) > 1:
             default = f.get_default(call_default_factory=True)
             if isinstance(default, BaseModel):
-                data[name] = {"kind": getattr(default, "kind"), **section}
+                data[name] = {"kind": type(default).model_fields["kind"].default, **section}
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
