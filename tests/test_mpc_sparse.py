@@ -1,0 +1,190 @@
+"""The sparse (states as variables) formulation against the condensed one, and the structured
+condensed build against the generic one: the same QP, so the same increments."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from rovtrack.config import load_scenario
+from rovtrack.discrete import DiscreteModel
+from rovtrack.mpc import (
+    AUTO_SPARSE_HORIZON,
+    QP_SOLVED,
+    CondensedMpc,
+    Formulation,
+    MpcConfig,
+    make_mpc,
+)
+from rovtrack.mpc_sparse import SparseMpc
+from rovtrack.simulate import run
+from rovtrack.vehicle import RovModel, RovParams
+
+BIG = [1e9] * 6
+SPIRAL_CLEAN = Path(__file__).resolve().parents[1] / "configs" / "spiral_random_clean.yaml"
+
+
+@dataclass
+class LinModel:
+    """Arbitrary (unstructured) A, B, E, e0 with DiscreteModel's interface."""
+
+    A: np.ndarray
+    B: np.ndarray
+    E: np.ndarray
+    e0: np.ndarray
+
+    def affine(self, d: np.ndarray) -> np.ndarray:
+        return self.E @ d + self.e0
+
+
+def _random_model(rng: np.random.Generator) -> LinModel:
+    A = np.eye(12) + 0.1 * rng.normal(size=(12, 12))
+    A *= 1.0 / max(1.0, np.max(np.abs(np.linalg.eigvals(A))))
+    return LinModel(A, rng.normal(size=(12, 6)), rng.normal(size=(12, 6)), rng.normal(size=12))
+
+
+def _real_model(rng: np.random.Generator, restoring: bool = True):
+    dm = DiscreteModel(RovModel(RovParams(), restoring=restoring), 0.5)
+    x = np.r_[rng.normal(size=3), 0.1, -0.2, 0.4, rng.normal(scale=0.3, size=6)]
+    d = np.r_[rng.normal(scale=0.3, size=3), 0, 0, 0]
+    dm.update(x, d)
+    return dm, x, d
+
+
+def _cfg(N, qy, qu, h_max=BIG, h_min=None, form=Formulation.condensed) -> MpcConfig:
+    return MpcConfig(horizon=N, Q_y=list(qy), Q_u=list(qu), h_max=list(h_max),
+                     h_min=None if h_min is None else list(h_min), formulation=form,
+                     eps_abs=1e-11, eps_rel=1e-12, max_iter=500)
+
+
+def _problem(rng: np.random.Generator, kind: str, N: int):
+    if kind == "random":
+        model = _random_model(rng)
+        x0 = rng.normal(size=12)
+        d = rng.normal(size=6)
+        tau_prev = rng.normal(size=6)
+        y_ref = rng.normal(size=(N, 6))
+        qy, qu = rng.uniform(0.5, 2.0, 6), rng.uniform(0.1, 1.0, 6)
+    else:
+        model, x0, d = _real_model(rng)
+        tau_prev = rng.normal(scale=200, size=6)
+        y_ref = x0[:6] + rng.normal(scale=0.5, size=(N, 6))
+        qy = np.array([1e4, 1e4, 1e4, 1e3, 1e3, 1e3])
+        qu = np.array([1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3])
+    return model, x0, d, tau_prev, y_ref, qy, qu
+
+
+def _both(cfg_kw: dict, model, x0, d, tau_prev, y_ref, offset=None):
+    out = []
+    for form in (Formulation.condensed, Formulation.sparse):
+        mpc = make_mpc(_cfg(form=form, **cfg_kw))
+        res = mpc.solve(model, x0, d, tau_prev, y_ref, offset)
+        assert res.status == QP_SOLVED, form
+        out.append(res)
+    return out
+
+
+@pytest.mark.parametrize("kind", ["random", "real"])
+@pytest.mark.parametrize("N", [2, 5, 12])
+def test_unconstrained_same_increments(kind: str, N: int, rng: np.random.Generator) -> None:
+    model, x0, d, tau_prev, y_ref, qy, qu = _problem(rng, kind, N)
+    rc, rs = _both(dict(N=N, qy=qy, qu=qu), model, x0, d, tau_prev, y_ref)
+    scale = np.abs(rc.H).max()
+    assert scale > 1e-3
+    np.testing.assert_allclose(rs.H, rc.H, rtol=1e-6, atol=1e-7 * scale)
+    np.testing.assert_allclose(rs.h, rc.H[0], rtol=1e-6, atol=1e-7 * scale)
+
+
+@pytest.mark.parametrize("kind", ["random", "real"])
+def test_constrained_same_increments(kind: str, rng: np.random.Generator) -> None:
+    N = 10
+    model, x0, d, tau_prev, y_ref, qy, qu = _problem(rng, kind, N)
+    free = CondensedMpc(_cfg(N, qy, qu)).solve(model, x0, d, tau_prev, y_ref).H
+    hi = 0.3 * np.abs(free).max(axis=0)
+    lo = -0.5 * hi
+    rc, rs = _both(dict(N=N, qy=qy, qu=qu, h_max=hi, h_min=lo), model, x0, d, tau_prev, y_ref)
+    scale = hi.max()
+    active = np.isclose(rc.H, lo, atol=1e-6 * scale) | np.isclose(rc.H, hi, atol=1e-6 * scale)
+    assert active.sum() >= 3 and (~active).sum() >= 3  # a genuinely constrained problem
+    np.testing.assert_allclose(rs.H, rc.H, rtol=1e-6, atol=1e-6 * scale)
+    assert np.all(rs.H >= lo) and np.all(rs.H <= hi)
+
+
+def test_noise_offset_same_increments(rng: np.random.Generator) -> None:
+    N = 8
+    model, x0, d, tau_prev, y_ref, qy, qu = _problem(rng, "real", N)
+    offset = np.array([0.4, 0.3, 0.3, 0.2, 0.4, 0.3]) * rng.normal(size=6)
+    rc, rs = _both(dict(N=N, qy=qy, qu=qu), model, x0, d, tau_prev, y_ref, offset)
+    np.testing.assert_allclose(rs.H, rc.H, rtol=1e-6, atol=1e-7 * np.abs(rc.H).max())
+
+
+def test_sparse_solver_updated_in_place_equals_fresh(rng: np.random.Generator) -> None:
+    """Set up once, updated with new A, b, c (same pattern) = a fresh solver each time."""
+    N = 10
+    cfg = _cfg(N, np.ones(6), np.full(6, 1e-3), h_max=[300, 300, 300, 150, 150, 150],
+               form=Formulation.sparse)
+    warm = SparseMpc(cfg)
+    for _ in range(4):
+        model, x0, d = _real_model(rng)
+        y_ref = x0[:6] + rng.normal(scale=2.0, size=(N, 6))
+        tau_prev = rng.normal(scale=100, size=6)
+        r_warm = warm.solve(model, x0, d, tau_prev, y_ref)
+        r_cold = SparseMpc(cfg).solve(model, x0, d, tau_prev, y_ref)
+        assert r_warm.status == r_cold.status == QP_SOLVED
+        np.testing.assert_allclose(r_warm.H, r_cold.H, rtol=1e-7, atol=1e-6)
+
+
+@pytest.mark.parametrize("restoring", [False, True])
+@pytest.mark.parametrize("N", [1, 2, 10, 31])
+def test_structured_build_equals_generic(restoring: bool, N: int, rng: np.random.Generator) -> None:
+    """The 6x6-block build of a DiscreteModel = the generic build on the same matrices."""
+    dm, x0, d = _real_model(rng, restoring)
+    lin = LinModel(dm.A.copy(), dm.B.copy(), dm.E.copy(), dm.e0.copy())
+    qy, qu = rng.uniform(0.5, 2.0, 6), rng.uniform(0.1, 1.0, 6)
+    tau_prev = rng.normal(scale=100, size=6)
+    y_ref = x0[:6] + rng.normal(size=(N, 6))
+    offset = rng.normal(scale=0.1, size=6)
+    mpc = CondensedMpc(_cfg(N, qy, qu))
+    P, q = mpc.build(dm, x0, d, tau_prev, y_ref, offset)
+    assert P.flags.f_contiguous  # piqp's layout, no copy
+    P_s, q_s = P.copy(), q.copy()
+    Th_s = mpc.Theta.copy()
+    P_g, q_g = mpc.build(lin, x0, d, tau_prev, y_ref, offset)
+    np.testing.assert_allclose(mpc.Theta, Th_s, rtol=1e-12, atol=1e-15 * np.abs(Th_s).max())
+    np.testing.assert_allclose(P_s, P_g, rtol=1e-12, atol=1e-14 * np.abs(P_g).max())
+    np.testing.assert_allclose(q_s, q_g, rtol=1e-10, atol=1e-12 * np.abs(q_g).max())
+    np.testing.assert_array_equal(P_s, P_s.T)  # exactly symmetric by construction
+
+
+@pytest.mark.parametrize("N", [10, 30])
+def test_closed_loop_same_increments(N: int) -> None:
+    """A short closed loop of the spiral: both formulations give the same run."""
+    logs = {}
+    for form in ("condensed", "sparse"):
+        s = load_scenario(SPIRAL_CLEAN, ["sim.duration=15", f"mpc.horizon={N}",
+                                         f"mpc.formulation={form}"])
+        logs[form] = run(s)
+    a, b = logs["condensed"], logs["sparse"]
+    assert not a.diverged and not b.diverged
+    assert np.all(a.qp_status == QP_SOLVED) and np.all(b.qp_status == QP_SOLVED)
+    np.testing.assert_allclose(b.h, a.h, rtol=1e-6, atol=1e-7 * np.abs(a.h).max())
+    np.testing.assert_allclose(b.x, a.x, rtol=1e-8, atol=1e-9)
+
+
+def test_auto_formulation_by_horizon() -> None:
+    below = MpcConfig(horizon=AUTO_SPARSE_HORIZON - 1)
+    at = MpcConfig(horizon=AUTO_SPARSE_HORIZON)
+    assert below.formulation is Formulation.auto
+    assert below.resolved_formulation() is Formulation.condensed
+    assert at.resolved_formulation() is Formulation.sparse
+    assert isinstance(make_mpc(below), CondensedMpc)
+    assert isinstance(make_mpc(at), SparseMpc)
+    forced = MpcConfig(horizon=200, formulation="condensed")
+    assert isinstance(make_mpc(forced), CondensedMpc)
+    assert isinstance(make_mpc(MpcConfig(horizon=3, formulation="sparse")), SparseMpc)
+    with pytest.raises(ValidationError, match="formulation"):
+        MpcConfig(formulation="qr")
