@@ -7,8 +7,9 @@ eqs 60-72 do), an *honest* variant ``<name>_honest`` run with ``mpc.noise_in_cos
 Each job writes ``results/<name>/{log.h5, metrics.csv, run.json}``.
 
 **Skipping.** ``run.json`` stores a key: the SHA-256 of the resolved configuration YAML
-(every default filled in, overrides applied), the rovtrack version and a digest of the
-simulation source (every ``rovtrack/*.py`` except the modules that only read results:
+(every default filled in, overrides applied), the rovtrack version, the versions of Python
+and the numerical packages (``provenance.versions()``) and a digest of the simulation
+source (every ``rovtrack/*.py`` except the modules that only read results,
 :data:`NOT_SIMULATION`). A job is skipped when its ``run.json`` key matches and its
 ``log.h5`` and ``metrics.csv`` exist. The source digest, rather than the git commit alone,
 also catches uncommitted edits and ignores commits that touch only docs or the report; the
@@ -101,9 +102,13 @@ def source_digest() -> str:
 
 
 def run_key(scenario: Scenario, digest: str) -> str:
-    """The skip key of a run: resolved config + rovtrack version + simulation source."""
+    """The skip key of a run: resolved config + rovtrack version + simulation source +
+    versions of Python and the numerical packages (a solver upgrade changes results)."""
+    from rovtrack.provenance import versions
+
     h = hashlib.sha256()
-    for part in (scenario.to_yaml(), __version__, digest):
+    deps = json.dumps(versions(), sort_keys=True)
+    for part in (scenario.to_yaml(), __version__, digest, deps):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()
@@ -195,9 +200,13 @@ def reproduce(
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
     with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
-        futures = [pool.submit(_run_job, job, out, key) for job, out, key in todo]
+        futures = {pool.submit(_run_job, job, out, key): job for job, out, key in todo}
         for fut in as_completed(futures):
-            report(fut.result())
+            try:
+                report(fut.result())
+            except Exception as exc:  # e.g. a worker killed (BrokenProcessPool)
+                msg = f"worker failed: {type(exc).__name__}: {exc}"
+                report(JobResult(futures[fut].name, "failed", message=msg))
     return done
 
 
