@@ -30,6 +30,7 @@ from scipy.linalg.lapack import dposv
 
 from rovtrack._types import STRICT, Array, Vec6, Vec18, arr
 from rovtrack.discrete import DiscreteModel
+from rovtrack.kinematics import KinematicSingularityError
 
 _P0_DEFAULT = [0.09] * 3 + [0.04] * 3 + [0.01] * 6 + [0.09] * 3 + [0.0] * 3
 
@@ -56,6 +57,13 @@ class EskfConfig(BaseModel):
         default="initial",
         description="initial pose estimate: the scenario's true initial state, or the first "
         "measurement (velocities and current start at 0 either way)",
+    )
+    linearisation: Literal["coefficient", "jacobian"] = Field(
+        default="coefficient",
+        description="'coefficient': eq 33's A_d, evaluated at the prior z(k|k-1), propagates "
+        "the estimate and P (the paper); 'jacobian' (not in the paper, docs/tuned.md): the "
+        "corrected estimate goes through eq 21's Euler step evaluated at itself and P through "
+        "that step's Jacobian (EKF form)",
     )
 
     def process_covariance(self) -> Array:
@@ -109,7 +117,10 @@ class Eskf:
         Initial extended state (18) and covariance (18x18).
     """
 
-    def __init__(self, R0: Array, theta0: float, Qw: Array, z0: Array, P0: Array) -> None:
+    def __init__(
+        self, R0: Array, theta0: float, Qw: Array, z0: Array, P0: Array,
+        linearisation: str = "coefficient",
+    ) -> None:
         self.R0 = np.array(R0, dtype=np.float64)
         self.theta0 = float(theta0)
         self.Qw = np.array(Qw, dtype=np.float64)
@@ -120,12 +131,16 @@ class Eskf:
         self.Bd = np.zeros((18, 6))
         self.x_hat = self.z[:12]
         self.d_hat = self.z[12:]
+        self.linearisation = linearisation
+        self._dm: DiscreteModel | None = None  # private model for linearisation='jacobian'
+        self._F = np.eye(18)
 
     @classmethod
     def from_config(cls, cfg: EskfConfig, x0: Array) -> Eskf:
         z0 = np.zeros(18)
         z0[:12] = x0
-        return cls(np.diag(arr(cfg.R0)), cfg.theta0, cfg.process_covariance(), z0, np.diag(arr(cfg.P0)))
+        return cls(np.diag(arr(cfg.R0)), cfg.theta0, cfg.process_covariance(), z0, np.diag(arr(cfg.P0)),
+                   cfg.linearisation)
 
     def set_model(self, A: Array, B: Array, E: Array) -> None:
         """``A_d = [[A, E], [0, I]]``, ``B_d = [B; 0]`` (eqs 33-34)."""
@@ -175,12 +190,66 @@ class Eskf:
     def update(
         self, y: Array, tau: Array, model: DiscreteModel, x_next: Array, d_next: Array
     ) -> None:
+        if self.linearisation == "jacobian":
+            try:
+                self._step_jacobian(y, tau, model)
+                return
+            except KinematicSingularityError:  # estimate at pitch +-90 deg: the literal step
+                pass
         self.set_model(model.A, model.B, model.E)
         w = None
         if model.model.restoring_on:
             w = np.zeros(18)
             w[:12] = model.e0
         self.step(y, tau, w)
+
+    def _drift(self, dm: DiscreteModel, z: Array) -> Array:
+        """Eq 21's Euler step without the input, at ``z`` itself: ``A(z) x + E(z) d + e0``."""
+        dm.update(z[:12], z[12:])
+        return dm.A @ z[:12] + dm.E @ z[12:] + dm.e0
+
+    def _step_jacobian(self, y: Array, u: Array, model: DiscreteModel) -> None:
+        """EKF form of eqs 29-32 (``linearisation: jacobian``; not in the paper).
+
+        Eq 33's ``A(k)`` is the coefficient matrix of ``x_dot = A(x) x + ...``, not a Jacobian
+        (PAPER_NOTES 4). Its ``M^-1 C(nu_r) T`` blocks have imaginary eigenvalues that grow
+        with speed, and their Euler step is unstable: spectral radius 1.72 per step at
+        ``nu = [1, 2.5, 0.3, 0, 0, 0]`` (the sine's speeds). Propagating ``P`` with it, and the
+        corrected state with ``A`` frozen at the prior, lets the literal filter diverge even
+        on clean measurements along the sine, and with 0.2-0.4 rad of attitude noise on the
+        spiral (docs/tuned.md). Here, with ``L`` and ``zc = z + L (y - K_d z)`` as in
+        :meth:`step`::
+
+            z+ = f(zc) + B_d tau,    f(z) = [A(z) x + E(z) d + e0; d]    (eq 21 at zc)
+            P+ = (1 + theta0) F (P - L K_d P) F^T + Q_w,    F = df/dz at zc
+
+        ``F`` by central differences (step 1e-6) on a private :class:`DiscreteModel`.
+        """
+        P = self.P
+        Pr = P[:6, :]
+        S = P[:6, :6] + self._R
+        _, Lt, info = dposv(S, Pr)
+        if info != 0:
+            Lt = np.linalg.solve(S, Pr)
+        zc = self.z + (y - self.z[:6]) @ Lt
+        if self._dm is None:
+            self._dm = DiscreteModel(model.model, model.dt)
+        dm, F, step = self._dm, self._F, 1e-6
+        for i in range(18):
+            zp = zc.copy()
+            zp[i] += step
+            fp = self._drift(dm, zp)
+            zp[i] -= 2.0 * step
+            F[:12, i] = (fp - self._drift(dm, zp)) / (2.0 * step)
+        z = zc.copy()
+        z[:12] = self._drift(dm, zc) + dm.B @ u
+        Pn = F @ (P - Lt.T @ Pr) @ F.T
+        Pn *= 1.0 + self.theta0
+        Pn += self.Qw
+        self.P = 0.5 * (Pn + Pn.T)
+        self.z = z
+        self.x_hat = z[:12]
+        self.d_hat = z[12:]
 
 
 class IdealEstimator:
