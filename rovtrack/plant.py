@@ -63,24 +63,36 @@ class Plant:
         out[6:] = self.model.nu_dot(x[:6], x[6:], tau, v_c, self.form)
         return out
 
+    def _rhs(self, x: list[float], tau: list[float], v_c: list[float]) -> list[float]:
+        """:meth:`f` on Python floats (the same scalar expressions, no arrays)."""
+        eta, nu = x[:6], x[6:]
+        return [*eta_dot(eta, nu), *self.model.nu_dot(eta, nu, tau, v_c, self.form)]  # type: ignore[arg-type]
+
     def step(self, x: Array, tau: Array, v_c: Array) -> Array:
-        """Return the state one control period later (a new array)."""
+        """Return the state one control period later (a new array).
+
+        Evaluated on Python floats: for a 12-state the per-call overhead of numpy dominates.
+        Every operation is the one of the array form (``x + h k``, ``x + h/6 (k1 + 2 k2 +
+        2 k3 + k4)``, left to right), so the result is bitwise the same.
+        """
         h = self.dt / self.substeps
-        x = np.array(x, dtype=np.float64)
-        k, tmp = self._k, self._tmp
+        xs: list[float] = np.asarray(x, dtype=np.float64).tolist()
+        ts: list[float] = np.asarray(tau, dtype=np.float64).tolist()
+        vs: list[float] = np.asarray(v_c, dtype=np.float64).tolist()
+        f = self._rhs
+        if self.integrator is Integrator.euler:
+            for _ in range(self.substeps):
+                k = f(xs, ts, vs)
+                xs = [a + h * b for a, b in zip(xs, k, strict=True)]
+            return np.array(xs)
+        h2, h6 = 0.5 * h, h / 6.0
         for _ in range(self.substeps):
-            if self.integrator is Integrator.euler:
-                x += h * self.f(x, tau, v_c, k[0])
-                continue
-            self.f(x, tau, v_c, k[0])
-            np.multiply(k[0], 0.5 * h, out=tmp)
-            tmp += x
-            self.f(tmp, tau, v_c, k[1])
-            np.multiply(k[1], 0.5 * h, out=tmp)
-            tmp += x
-            self.f(tmp, tau, v_c, k[2])
-            np.multiply(k[2], h, out=tmp)
-            tmp += x
-            self.f(tmp, tau, v_c, k[3])
-            x += (h / 6.0) * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
-        return x
+            k1 = f(xs, ts, vs)
+            k2 = f([a + b * h2 for a, b in zip(xs, k1, strict=True)], ts, vs)
+            k3 = f([a + b * h2 for a, b in zip(xs, k2, strict=True)], ts, vs)
+            k4 = f([a + b * h for a, b in zip(xs, k3, strict=True)], ts, vs)
+            xs = [
+                a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                for a, b1, b2, b3, b4 in zip(xs, k1, k2, k3, k4, strict=True)
+            ]
+        return np.array(xs)
