@@ -373,9 +373,10 @@ class CondensedMpc:
     ) -> MpcResult:
         """Optimal increment sequence for the current estimate (eq 73)."""
         P, q = self.build(model, x0, d, tau_prev, y_ref, y_offset)
-        return self._solve_qp(P, q)
+        return self.solve_qp(P, q)
 
-    def _solve_qp(self, P: Array, q: Array) -> MpcResult:
+    def solve_qp(self, P: Array, q: Array) -> MpcResult:
+        """Solve the QP ``(P, q)`` of :meth:`build` (piqp set up on the first call)."""
         t0 = time.perf_counter()
         try:
             if self._solver is None:

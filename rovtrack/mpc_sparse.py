@@ -137,7 +137,10 @@ class SparseMpc:
         y_offset: Array | None = None,
     ) -> MpcResult:
         """Optimal increment sequence for the current estimate (eq 73)."""
-        A_eq, b, c = self.build(model, x0, d, tau_prev, y_ref, y_offset)
+        return self.solve_qp(*self.build(model, x0, d, tau_prev, y_ref, y_offset))
+
+    def solve_qp(self, A_eq: sp.csc_matrix, b: Array, c: Array) -> MpcResult:
+        """Solve the QP of :meth:`build` (piqp set up on the first call, then updated)."""
         t0 = time.perf_counter()
         try:
             if self._solver is None:
