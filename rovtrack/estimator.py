@@ -230,7 +230,10 @@ class Eskf:
         S = P[:6, :6] + self._R
         _, Lt, info = dposv(S, Pr)
         if info != 0:
-            Lt = np.linalg.solve(S, Pr)
+            try:
+                Lt = np.linalg.solve(S, Pr)
+            except np.linalg.LinAlgError:  # P no longer finite: a NaN estimate ends the run
+                Lt = np.full_like(Pr, np.nan)
         zc = self.z + (y - self.z[:6]) @ Lt
         if self._dm is None:
             self._dm = DiscreteModel(model.model, model.dt)
