@@ -49,7 +49,7 @@ def main(
 
 
 def _fail_config(exc: ConfigError) -> typer.Exit:
-    err_console.print(f"[red]error:[/red] invalid configuration", highlight=False)
+    err_console.print("[red]error:[/red] invalid configuration", highlight=False)
     for p in exc.problems:
         err_console.print(f"  {exc.source}: {p}", highlight=False, markup=False)
     return typer.Exit(code=2)
