@@ -17,6 +17,7 @@ with everything up to that step kept.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -175,13 +176,13 @@ def run_loop(loop: ClosedLoop, progress: Callable[[int], None] | None = None) ->
 
 
 def _check(x: Array, est: Estimator, ref: Array, limit: float) -> str:
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         return "non-finite true state"
-    if not (np.all(np.isfinite(est.x_hat)) and np.all(np.isfinite(est.d_hat))):
+    if not (np.isfinite(est.x_hat).all() and np.isfinite(est.d_hat).all()):
         return "non-finite estimate"
-    if abs(np.cos(x[4])) < COS_THETA_MIN:
+    if abs(math.cos(x[4])) < COS_THETA_MIN:
         return "pitch reached the +-90 deg kinematic singularity"
-    err = float(np.linalg.norm(x[:3] - ref[:3]))
+    err = math.hypot(x[0] - ref[0], x[1] - ref[1], x[2] - ref[2])
     if err > limit:
         return f"position error {err:.4g} m exceeds sim.divergence_error = {limit:g} m"
     return ""

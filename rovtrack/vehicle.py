@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
-from rovtrack.kinematics import Rzyx, Smtrx
+from rovtrack.kinematics import Smtrx
 
 Array = NDArray[np.float64]
 
@@ -144,10 +144,24 @@ class RovModel:
         return out
 
     def nu_c_body(self, eta: Array, v_c: Array) -> Array:
-        """Eq 16: body-frame current ``[R^T v_c[:3]; 0]`` (the angular part of the current is 0)."""
-        out = np.zeros(6)
-        out[:3] = Rzyx(eta[3], eta[4], eta[5]).T @ v_c[:3]
-        return out
+        """Eq 16: body-frame current ``[R^T v_c[:3]; 0]`` (the angular part of the current is 0).
+
+        Written out in scalars (the rows of ``R^T`` are the columns of ``Rzyx``), as in
+        :meth:`nu_dot`.
+        """
+        phi, th, psi = float(eta[3]), float(eta[4]), float(eta[5])
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        cth, sth = math.cos(th), math.sin(th)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        vx, vy, vz = float(v_c[0]), float(v_c[1]), float(v_c[2])
+        return np.array([
+            cpsi * cth * vx + spsi * cth * vy - sth * vz,
+            (-spsi * cphi + cpsi * sth * sphi) * vx + (cpsi * cphi + sphi * sth * spsi) * vy
+            + cth * sphi * vz,
+            (spsi * sphi + cpsi * cphi * sth) * vx + (-cpsi * sphi + sth * spsi * cphi) * vy
+            + cth * cphi * vz,
+            0.0, 0.0, 0.0,
+        ])
 
     def nu_dot_matrix(
         self, eta: Array, nu: Array, tau: Array, v_c: Array, form: DynamicsForm
