@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import hashlib
 import platform
 import subprocess
 from importlib.metadata import PackageNotFoundError, version
@@ -39,3 +40,43 @@ def git_commit() -> str:
         return sha.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+#: modules that only read, present or schedule results: editing them never changes a run,
+#: so they are left out of :func:`source_digest`
+NOT_SIMULATION = frozenset(
+    {"cli.py", "report.py", "reproduce.py", "feasibility.py", "sweep.py", "executors.py"}
+)
+
+
+@functools.cache
+def source_digest() -> str:
+    """SHA-256 over the package's simulation source (file names and contents, sorted).
+
+    Unlike the git commit it changes with an uncommitted edit and not with a commit that
+    only touches docs or the report.
+    """
+    h = hashlib.sha256()
+    pkg = Path(__file__).resolve().parent
+    for path in sorted(pkg.rglob("*.py")):
+        if path.parent == pkg and path.name in NOT_SIMULATION:
+            continue
+        h.update(f"{path.relative_to(pkg)}\0".encode() + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def code_version() -> str:
+    """What a run's result depends on besides its config: rovtrack's version, the digest of
+    its simulation source and the versions of Python and the numerical packages."""
+    deps = ",".join(f"{k}={v}" for k, v in sorted(versions().items()) if k != "rovtrack")
+    return f"{version_of('rovtrack')}+src.{source_digest()[:16]}+{deps}"
+
+
+def run_key(config_yaml: str, code: str | None = None) -> str:
+    """Skip/resume key of one run: SHA-256 of the code version and the resolved config."""
+    code = code_version() if code is None else code
+    return hashlib.sha256(f"{code}\n{config_yaml}".encode()).hexdigest()
+
+
+def version_of(package: str) -> str:
+    return versions().get(package, "not installed")

@@ -7,13 +7,13 @@ eqs 60-72 do), an *honest* variant ``<name>_honest`` run with ``mpc.noise_in_cos
 Each job writes ``results/<name>/{log.h5, metrics.csv, run.json}``.
 
 **Skipping.** ``run.json`` stores a key: the SHA-256 of the resolved configuration YAML
-(every default filled in, overrides applied), the rovtrack version, the versions of Python
-and the numerical packages (``provenance.versions()``) and a digest of the simulation
+(every default filled in, overrides applied) and ``provenance.code_version()``: the rovtrack
+version, the versions of Python and the numerical packages and a digest of the simulation
 source (every ``rovtrack/*.py`` except the modules that only read results,
-:data:`NOT_SIMULATION`). A job is skipped when its ``run.json`` key matches and its
-``log.h5`` and ``metrics.csv`` exist. The source digest, rather than the git commit alone,
-also catches uncommitted edits and ignores commits that touch only docs or the report; the
-git commit is recorded in ``run.json`` (and in ``log.h5``) for provenance.
+``provenance.NOT_SIMULATION``); the sweep engine keys its points the same way. A job is
+skipped when its ``run.json`` key matches and its ``log.h5`` and ``metrics.csv`` exist.
+The source digest, rather than the git commit alone, also catches uncommitted edits and
+ignores commits that touch only docs or the report; the git commit is recorded in ``run.json`` (and in ``log.h5``) for provenance.
 
 **Parallelism.** A ``concurrent.futures.ProcessPoolExecutor`` with one worker per core
 (``jobs``), each limited to one BLAS/OpenMP thread (threadpoolctl), so workers do not
@@ -22,7 +22,6 @@ oversubscribe the cores.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import time
@@ -32,8 +31,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from rovtrack import __version__
-from rovtrack.config import ConfigError, Scenario, load_scenario
+from rovtrack.config import ConfigError, load_scenario
+from rovtrack.executors import limit_threads
 from rovtrack.log import atomic_path
+from rovtrack.provenance import code_version, run_key
 
 TRAJECTORIES = ("sine", "spiral")
 CURRENTS = ("none", "constant", "random")
@@ -51,8 +52,6 @@ HONEST_OVERRIDES = (
     "provenance.changes=mpc.noise_in_cost=false (the realised measurement noise is not in the "
     "MPC cost; eqs 60-72 put it there, PAPER_NOTES 11)",
 )
-#: modules that never influence a simulation result (left out of the source digest)
-NOT_SIMULATION = frozenset({"report.py", "feasibility.py", "reproduce.py", "cli.py", "sweep.py"})
 RUN_FILE = "run.json"
 
 
@@ -87,33 +86,6 @@ def paper_jobs(configs: Path, overrides: Sequence[str] = (), honest: bool = True
     return jobs
 
 
-def source_digest() -> str:
-    """SHA-256 over the simulation source files (name and content, sorted)."""
-    h = hashlib.sha256()
-    pkg = Path(__file__).resolve().parent
-    for path in sorted(pkg.rglob("*.py")):
-        if path.parent == pkg and path.name in NOT_SIMULATION:
-            continue
-        h.update(str(path.relative_to(pkg)).encode())
-        h.update(b"\0")
-        h.update(path.read_bytes())
-        h.update(b"\0")
-    return h.hexdigest()
-
-
-def run_key(scenario: Scenario, digest: str) -> str:
-    """The skip key of a run: resolved config + rovtrack version + simulation source +
-    versions of Python and the numerical packages (a solver upgrade changes results)."""
-    from rovtrack.provenance import versions
-
-    h = hashlib.sha256()
-    deps = json.dumps(versions(), sort_keys=True)
-    for part in (scenario.to_yaml(), __version__, digest, deps):
-        h.update(part.encode())
-        h.update(b"\0")
-    return h.hexdigest()
-
-
 def is_up_to_date(out_dir: Path, key: str) -> bool:
     try:
         stored = json.loads((out_dir / RUN_FILE).read_text()).get("key")
@@ -133,15 +105,6 @@ def _write_run_file(out_dir: Path, record: dict[str, object]) -> None:
         raise
 
 
-def _init_worker() -> None:
-    """One BLAS / OpenMP thread per worker process."""
-    from threadpoolctl import threadpool_limits
-
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = "1"
-    threadpool_limits(limits=1)
-
-
 def _run_job(job: Job, out_dir: Path, key: str) -> JobResult:
     """Worker: simulate one job; never raises (the error becomes a failed result)."""
     from rovtrack.provenance import git_commit
@@ -155,7 +118,7 @@ def _run_job(job: Job, out_dir: Path, key: str) -> JobResult:
         _write_run_file(out_dir, {
             "key": key, "name": job.name, "config": str(job.config),
             "overrides": list(job.overrides), "version": __version__,
-            "git_commit": git_commit(), "source_digest": source_digest(),
+            "git_commit": git_commit(), "code_version": code_version(),
         })
         m = out.metrics
         dt = float(m["diverged_time"]) if m["diverged"] else None
@@ -173,7 +136,7 @@ def reproduce(
 
     Invalid configurations are reported as failed jobs; the others still run.
     """
-    digest = source_digest()
+    code = code_version()
     done: list[JobResult] = []
 
     def report(r: JobResult) -> None:
@@ -189,7 +152,7 @@ def reproduce(
         except ConfigError as exc:
             report(JobResult(job.name, "failed", message="; ".join(str(exc).splitlines())))
             continue
-        key = run_key(scenario, digest)
+        key = run_key(scenario.to_yaml(), code)
         if not force and is_up_to_date(out_dir, key):
             report(JobResult(job.name, "skipped", message="config and code unchanged"))
         else:
@@ -199,7 +162,7 @@ def reproduce(
     workers = max(1, min(n_workers or os.cpu_count() or 1, len(todo)))
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=limit_threads) as pool:
         futures = {pool.submit(_run_job, job, out, key): job for job, out, key in todo}
         for fut in as_completed(futures):
             try:

@@ -46,7 +46,6 @@ Outputs in the sweep's folder ``DIR``:
 from __future__ import annotations
 
 import copy
-import hashlib
 import itertools
 import json
 import math
@@ -73,18 +72,17 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from rovtrack import __version__, metrics
+from rovtrack import metrics
 from rovtrack.config import ConfigError, Scenario, format_errors, load_scenario
 from rovtrack.executors import ExecutorKind, default_workers, limit_threads, open_executor
 from rovtrack.log import atomic_path
+from rovtrack.provenance import code_version, run_key
 
 MAIN_METRIC = "err_mean"
 _KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 #: metric columns that are not summarised (identifiers, constants, timing)
 _NOT_SUMMARISED = ("name", "seed", "t_start", "n_steps_planned")
-#: modules that never change a run's result (left out of the source digest of a dirty tree)
 _MAX_PROBLEMS = 20
-_READERS = frozenset({"cli.py", "report.py", "reproduce.py", "feasibility.py"})
 
 
 # --------------------------------------------------------------------------- sweep file
@@ -174,29 +172,9 @@ class SweepPlan:
         return list(self.spec.grid)
 
 
-def code_version() -> str:
-    """rovtrack's version and the git commit of its source tree; for a modified (``+dirty``)
-    or unknown tree also a digest of the package's source (less the modules that only read
-    results, :data:`_READERS`), so that an uncommitted edit changes it too."""
-    from rovtrack.provenance import git_commit
-
-    commit = git_commit()
-    out = f"{__version__}+{commit}"
-    if commit == "unknown" or commit.endswith("+dirty"):
-        h = hashlib.sha256()
-        pkg = Path(__file__).resolve().parent
-        for path in sorted(pkg.rglob("*.py")):
-            if path.parent == pkg and path.name in _READERS:
-                continue
-            h.update(f"{path.relative_to(pkg)}\0".encode() + path.read_bytes() + b"\0")
-        out += f"+src.{h.hexdigest()[:12]}"
-    return out
-
-
 def point_key(scenario: Scenario, code: str) -> str:
     """A hash of the resolved scenario and the code version (16 hex digits)."""
-    h = hashlib.sha256(f"{code}\n{scenario.to_yaml()}".encode())
-    return h.hexdigest()[:16]
+    return run_key(scenario.to_yaml(), code)[:16]
 
 
 def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
