@@ -13,7 +13,8 @@ source (every ``rovtrack/*.py`` except the modules that only read results,
 ``provenance.NOT_SIMULATION``); the sweep engine keys its points the same way. A job is
 skipped when its ``run.json`` key matches and its ``log.h5`` and ``metrics.csv`` exist.
 The source digest, rather than the git commit alone, also catches uncommitted edits and
-ignores commits that touch only docs or the report; the git commit is recorded in ``run.json`` (and in ``log.h5``) for provenance.
+ignores commits that touch only docs or the report; the git commit is recorded in
+``run.json`` (and in ``log.h5``) for provenance.
 
 **Parallelism.** A ``concurrent.futures.ProcessPoolExecutor`` with one worker per core
 (``jobs``), each limited to one BLAS/OpenMP thread (threadpoolctl), so workers do not
