@@ -156,17 +156,23 @@ def piqp_settings(settings: Any, cfg: MpcConfig) -> None:
 
 
 def finish(
-    solver: Any, status: Any, t0: float, stride: int, lo: Array, hi: Array, N: int
+    solver: Any, status: Any, t0: float, stride: int, lo: Array, hi: Array, N: int,
+    tail: Array | None = None,
 ) -> MpcResult:
     """``MpcResult`` from a finished piqp solve: the increments are ``x[::stride][:6]`` per
-    stage, clipped to the bounds (an interior-point iterate can overshoot them by ~eps)."""
+    stage, clipped to the bounds (an interior-point iterate can overshoot them by ~eps);
+    ``tail`` (6,) is appended as the last increment when the QP left it out."""
     t = time.perf_counter() - t0
     res = solver.result
     it = int(res.info.iter)
     x = np.asarray(res.x)
     if status == piqp.PIQP_SOLVED and np.isfinite(x).all():
-        H = x.reshape(N, stride)[:, :6] if stride != 6 else x.reshape(N, 6)
-        H = np.clip(H, lo, hi)
+        n = N if tail is None else N - 1
+        H = np.empty((N, 6))
+        Hx = x.reshape(n, stride)[:, :6] if stride != 6 else x.reshape(n, 6)
+        np.minimum(np.maximum(Hx, lo), hi, out=H[:n])
+        if tail is not None:
+            H[n] = tail
         return MpcResult(H[0].copy(), H, QP_SOLVED, it, t)
     code = QP_MAX_ITER if status == piqp.PIQP_MAX_ITER_REACHED else QP_FAILED
     return MpcResult(np.zeros(6), np.zeros((N, 6)), code, it, t)
@@ -206,7 +212,10 @@ class CondensedMpc:
         ii, jj = np.tril_indices(N)
         self._ii, self._jj, self._dd = ii, jj, ii - jj
         self._diag = np.diag_indices(6 * N)
-        self._solver: piqp.DenseSolver | None = None
+        self._solvers: dict[int, piqp.DenseSolver] = {}  # by QP size (see solve_qp)
+        # argmin |h|^2_Qu over the box: the last increment of a structured model
+        self._h_tail = np.minimum(np.maximum(0.0, lo), hi)
+        self._Pr = np.zeros((6 * N - 6, 6 * N - 6), order="F")
         # --- buffers of the structured build (allocated once) ---
         n6 = 6 * N
         # Zf = [0 (N-1 blocks); S_0..S_{N-1}; 0 (N blocks)]: S and its zero-padded
@@ -270,9 +279,10 @@ class CondensedMpc:
         return self._Theta
 
     def _new_solver(self, P: Array, q: Array) -> piqp.DenseSolver:
+        n = len(q)
         s = piqp.DenseSolver()
         piqp_settings(s.settings, self.cfg)
-        s.setup(P, q, None, None, None, None, None, self.H_min, self.H_max)
+        s.setup(P, q, None, None, None, None, None, self.H_min[:n], self.H_max[:n])
         return s
 
     def build(
@@ -373,19 +383,36 @@ class CondensedMpc:
     ) -> MpcResult:
         """Optimal increment sequence for the current estimate (eq 73)."""
         P, q = self.build(model, x0, d, tau_prev, y_ref, y_offset)
-        return self.solve_qp(P, q)
+        return self.solve_qp(P, q, getattr(model, "structured", False))
 
-    def solve_qp(self, P: Array, q: Array) -> MpcResult:
-        """Solve the QP ``(P, q)`` of :meth:`build` (piqp set up on the first call)."""
+    def solve_qp(self, P: Array, q: Array, last_decoupled: bool = False) -> MpcResult:
+        """Solve the QP ``(P, q)`` of :meth:`build` (piqp set up on the first call).
+
+        ``last_decoupled``: the last increment does not reach the predicted outputs (the
+        structured model: ``S_0 = K B = 0``, so the last block column of ``Theta`` is zero
+        and ``h_{N-1}`` only carries its own ``|h|^2_Qu`` cost). It is then fixed at that
+        cost's minimiser over the box (0) and the QP is solved over the first ``N - 1``
+        increments: the same optimum, a smaller dense factorisation per iteration.
+        """
+        tail = None
+        if last_decoupled:
+            tail = self._h_tail
+            m = 6 * self.N - 6
+            if m == 0:  # N = 1: no increment reaches the outputs
+                return MpcResult(tail.copy(), tail[None, :].copy(), QP_SOLVED, 0, 0.0)
+            self._Pr[...] = P[:m, :m]
+            P, q = self._Pr, q[:m]
+        n = len(q)
         t0 = time.perf_counter()
         try:
-            if self._solver is None:
-                self._solver = self._new_solver(P, q)
+            solver = self._solvers.get(n)
+            if solver is None:
+                solver = self._solvers[n] = self._new_solver(P, q)
             else:
-                self._solver.update(P=P, c=q)
-            status = self._solver.solve()
+                solver.update(P=P, c=q)
+            status = solver.solve()
         except (RuntimeError, ValueError):
-            self._solver = None
+            self._solvers.pop(n, None)
             return MpcResult(np.zeros(6), np.zeros((self.N, 6)), QP_FAILED, 0,
                              time.perf_counter() - t0)
-        return finish(self._solver, status, t0, 6, self.lo, self.hi, self.N)
+        return finish(solver, status, t0, 6, self.lo, self.hi, self.N, tail)
