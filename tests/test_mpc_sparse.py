@@ -188,3 +188,31 @@ def test_auto_formulation_by_horizon() -> None:
     assert isinstance(make_mpc(MpcConfig(horizon=3, formulation="sparse")), SparseMpc)
     with pytest.raises(ValidationError, match="formulation"):
         MpcConfig(formulation="qr")
+
+
+@pytest.mark.parametrize("bounded", [False, True])
+def test_decoupled_last_increment(bounded: bool, rng: np.random.Generator) -> None:
+    """Structured model: K B = 0, so h_{N-1} never reaches the outputs; the reduced QP over
+    h_0..h_{N-2} (and h_{N-1} = 0) is the full QP's optimum."""
+    N = 10
+    model, x0, d, tau_prev, y_ref, qy, qu = _problem(rng, "real", N)
+    kw: dict = {}
+    if bounded:
+        free = CondensedMpc(_cfg(N, qy, qu)).solve(model, x0, d, tau_prev, y_ref).H
+        kw = dict(h_max=0.3 * np.abs(free).max(axis=0), h_min=-0.15 * np.abs(free).max(axis=0))
+    mpc = CondensedMpc(_cfg(N, qy, qu, **kw))
+    P, q = mpc.build(model, x0, d, tau_prev, y_ref)
+    np.testing.assert_array_equal(mpc.Theta[:, -6:], 0.0)  # the last block column
+    full = mpc.solve_qp(P.copy(order="F"), q.copy(), last_decoupled=False)
+    red = mpc.solve(model, x0, d, tau_prev, y_ref)
+    assert full.status == red.status == QP_SOLVED
+    np.testing.assert_array_equal(red.H[-1], 0.0)
+    scale = np.abs(full.H).max()
+    np.testing.assert_allclose(red.H, full.H, rtol=1e-7, atol=1e-8 * scale)
+
+
+def test_horizon_one_structured_is_trivial(rng: np.random.Generator) -> None:
+    model, x0, d, tau_prev, y_ref, qy, qu = _problem(rng, "real", 1)
+    res = CondensedMpc(_cfg(1, qy, qu)).solve(model, x0, d, tau_prev, y_ref)
+    assert res.status == QP_SOLVED and res.iterations == 0
+    np.testing.assert_array_equal(res.H, np.zeros((1, 6)))
