@@ -9,8 +9,8 @@
 # Munk moments of the 8.7 m start at up to 2.7 m/s: with 300 N m even the ideal-estimator loop
 # tumbles).
 # Controller as in the tuned clean sine; estimator as in the tuned noisy spiral (R0 = F^2, theta0 =
-# 1e-3, linear current only, Q2 = 1e-6, EKF form). This loop still loses attitude in the first
-# 15-30 s and diverges (docs/tuned.md): no setting tried (about 20: weights, horizon, moment
+# 1e-3, linear current only, Q2 = 1e-6, EKF form). This loop still loses attitude (from about
+# 15-25 s on) and diverges or tumbles (docs/tuned.md): no setting tried (about 20: weights, horizon, moment
 # bounds, R0, Q2, theta0, q_k) keeps the honest loop stable at 2.7 m/s with 0.2-0.4 rad of attitude
 # noise, nor with a quarter of that noise.
 extends: ../sine_random.yaml
