@@ -34,3 +34,11 @@ reproduce: install
 # Regenerate tests/golden/golden_metrics.json after an intended change of the results.
 golden: install
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python tests/golden/regenerate.py
+
+# Speed benchmarks (benchmarks/README.md): one run, one table. Installs the optional `bench`
+# extra (do-mpc + casadi) for the side-by-side row; without it that row is skipped.
+# BLAS threads are limited inside the script (it also measures the default). BENCH_ARGS=--quick
+.PHONY: bench
+bench: install
+	$(BIN)/python -m pip install -q -e '.[test,bench]' || echo "bench extra not installed: the do-mpc row will be skipped"
+	$(BIN)/python benchmarks/bench.py --markdown results/bench/table.md $(BENCH_ARGS)

@@ -1,0 +1,466 @@
+"""rovtrack speed benchmarks: ``make bench`` (or ``python benchmarks/bench.py``).
+
+Everything is measured in this one process run, on this machine, and printed as one table
+with ratios (see benchmarks/README.md for what each row measures). Numbers never go into
+tests: tests check correctness, this script checks speed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime as dt
+import io
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+import warnings
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from threadpoolctl import threadpool_info, threadpool_limits
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from rovtrack import __version__  # noqa: E402
+from rovtrack.config import Scenario, load_scenario  # noqa: E402
+from rovtrack.mpc import AUTO_SPARSE_HORIZON, CondensedMpc, Formulation  # noqa: E402
+from rovtrack.mpc_sparse import SparseMpc  # noqa: E402
+from rovtrack.simulate import build, run  # noqa: E402
+
+SPIRAL = ROOT / "configs" / "spiral_random_clean.yaml"
+
+# targets of issue 4
+T_STEP_MEDIAN, T_STEP_P95 = 250e-6, 400e-6
+T_RUN = 0.25
+T_N100 = 5e-3
+DOMPC_RATIO = 30.0
+
+
+# --------------------------------------------------------------------------- helpers
+def us(t: float) -> str:
+    return f"{t * 1e6:,.0f} us"
+
+
+def ms(t: float) -> str:
+    return f"{t * 1e3:,.2f} ms"
+
+
+def p95(v: list[float]) -> float:
+    return float(np.percentile(v, 95))
+
+
+@dataclass
+class Row:
+    section: str
+    item: str
+    value: str
+    ratio: str = ""
+    note: str = ""
+
+
+@dataclass
+class Report:
+    rows: list[Row] = field(default_factory=list)
+
+    def add(self, *a: str) -> None:
+        self.rows.append(Row(*a))
+        r = self.rows[-1]
+        print(f"  {r.item:<46} {r.value:>14}  {r.ratio:<26} {r.note}", flush=True)
+
+    def markdown(self) -> str:
+        out = ["| benchmark | measured | ratio | note |", "|---|---|---|---|"]
+        section = ""
+        for r in self.rows:
+            name = r.item if r.section == section else f"**{r.section}**: {r.item}"
+            section = r.section
+            out.append(f"| {name} | {r.value} | {r.ratio} | {r.note} |")
+        return "\n".join(out)
+
+
+def check(ok: bool) -> str:
+    return "meets target" if ok else "MISSES target"
+
+
+def scenario(*sets: str) -> Scenario:
+    return load_scenario(SPIRAL, list(sets))
+
+
+# --------------------------------------------------------------------------- 1. control step
+def control_step(s: Scenario, repeats: int) -> dict[str, list[float]]:
+    """Per-part wall times of the control step over ``repeats`` closed-loop runs of ``s``:
+    the loop of ``simulate.run_loop`` with a timer around each part (the plant untimed)."""
+    parts: dict[str, list[float]] = {k: [] for k in ("eskf", "model", "build", "solve", "piqp")}
+    total: list[float] = []
+    pc = time.perf_counter
+    for _ in range(repeats):
+        loop = build(s)
+        est, dm, mpc = loop.estimator, loop.discrete, loop.mpc
+        N = s.mpc.horizon
+        x = np.concatenate([np.asarray(s.initial.eta), np.asarray(s.initial.nu)])
+        tau_prev = np.zeros(6)
+        for k in range(s.sim.n_steps):
+            y = loop.sensor.measure(x, loop.noise[k])
+            xh, dh = est.x_hat, est.d_hat
+            t0 = pc()
+            dm.update(xh, dh)
+            t1 = pc()
+            qp = mpc.build(dm, xh, dh, tau_prev, loop.ref[k + 1 : k + 1 + N], None)
+            t2 = pc()
+            res = mpc.solve_qp(*qp, True)  # type: ignore[call-arg]
+            t3 = pc()
+            tau = tau_prev + res.h
+            F_p = loop.allocator.allocate(tau)
+            x_next = loop.plant.step(x, loop.allocator.generalised_force(F_p), loop.current[k])
+            t4 = pc()
+            d_next = loop.model.nu_c_body(x_next[:6], loop.current[min(k + 1, len(loop.current) - 1)])
+            est.update(y, tau, dm, x_next, d_next)
+            t5 = pc()
+            for name, a, b in (("model", t0, t1), ("build", t1, t2), ("solve", t2, t3),
+                               ("eskf", t4, t5)):
+                parts[name].append(b - a)
+            parts["piqp"].append(res.solve_time)
+            total.append((t3 - t0) + (t5 - t4))
+            x, tau_prev = x_next, tau
+    parts["total"] = total
+    return parts
+
+
+def bench_control_step(rep: Report, repeats: int) -> dict[str, float]:
+    print(f"\n[1] control step, N = 10, spiral_random_clean (400 steps x {repeats} runs)")
+    s = scenario("mpc.horizon=10", "mpc.formulation=condensed")
+    with threadpool_limits(1):
+        control_step(s, 1)  # warm-up
+    parts: dict[str, list[float]] = {}
+    parts_mt: dict[str, list[float]] = {}
+    for _ in range(repeats):  # interleaved, so that machine load hits both alike
+        with threadpool_limits(1):
+            for k, v in control_step(s, 1).items():
+                parts.setdefault(k, []).extend(v)
+        for k, v in control_step(s, 1).items():  # default BLAS threads
+            parts_mt.setdefault(k, []).extend(v)
+    tot = parts["total"]
+    med, q95 = statistics.median(tot), p95(tot)
+    sec = "control step N=10 (1 BLAS thread)"
+    rep.add(sec, "total: median", us(med), f"target 250 us: {med / T_STEP_MEDIAN:.2f}x",
+            check(med <= T_STEP_MEDIAN))
+    rep.add(sec, "total: p95", us(q95), f"target 400 us: {q95 / T_STEP_P95:.2f}x",
+            check(q95 <= T_STEP_P95))
+    labels = {"eskf": "ESKF update (eqs 29-32)", "model": "model A, B, E (eqs 24-26)",
+              "build": "QP build (P, q)", "solve": "QP solve (piqp + result)",
+              "piqp": "  of which piqp update + solve"}
+    for k, label in labels.items():
+        m = statistics.median(parts[k])
+        rep.add(sec, f"{label}: median / p95", f"{us(m)} / {us(p95(parts[k]))}",
+                f"{m / med:.0%} of the step")
+    share = sum(parts["piqp"]) / sum(tot)
+    rep.add(sec, "share of the step spent in piqp", f"{share:.0%}", "", "sum over all steps")
+    mt = statistics.median(parts_mt["total"])
+    nthreads = max((i.get("num_threads", 1) for i in threadpool_info()), default=1)
+    rep.add("control step N=10, default BLAS threads", f"total: median ({nthreads} threads)",
+            us(mt), f"{mt / med:.2f}x the 1-thread step", "slow-down with default threads")
+    return {"median": med, "p95": q95}
+
+
+# --------------------------------------------------------------------------- 2. whole run
+def bench_whole_run(rep: Report, repeats: int) -> None:
+    print("\n[2] whole 400-step spiral run (simulate.run, RK4 plant, 2 sub-steps)")
+    s = scenario()
+    with threadpool_limits(1):
+        run(s)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            log = run(s)
+            times.append(time.perf_counter() - t0)
+        n = len(log.t)
+        plant = []
+        loop = build(s)
+        for k in range(n):
+            t0 = time.perf_counter()
+            loop.plant.step(log.x[k], log.tau[k], loop.current[k])
+            plant.append(time.perf_counter() - t0)
+    med = statistics.median(times)
+    sec = "whole run"
+    rep.add(sec, f"spiral_random_clean, {n} steps: median of {repeats}", f"{med:.3f} s",
+            f"target 0.25 s: {med / T_RUN:.2f}x", check(med <= T_RUN))
+    rep.add(sec, "  per step (everything)", us(med / n))
+    pm = statistics.median(plant)
+    rep.add(sec, "  plant step (RK4, 2 sub-steps = 8 RHS)", us(pm), f"{pm * n / med:.0%} of the run")
+
+
+# --------------------------------------------------------------------------- 3. horizons
+def mpc_step_times(form: Formulation, N: int, steps: int) -> tuple[list[float], list[float], Any]:
+    s = scenario(f"mpc.horizon={N}", f"mpc.formulation={form.value}", "sim.duration=%g" % (steps * 0.5))
+    log = run(s)
+    loop = build(s)
+    dm = loop.discrete
+    mpc = CondensedMpc(s.mpc) if form is Formulation.condensed else SparseMpc(s.mpc)
+    wall, piqp_t, H = [], [], []
+    for k in range(len(log.t)):
+        dm.update(log.x_hat[k], log.d_hat[k])
+        tau_prev = log.tau[k - 1] if k else np.zeros(6)
+        t0 = time.perf_counter()
+        res = mpc.solve(dm, log.x_hat[k], log.d_hat[k], tau_prev, loop.ref[k + 1 : k + 1 + N])
+        wall.append(time.perf_counter() - t0)
+        piqp_t.append(res.solve_time)
+        H.append(res.H)
+    return wall, piqp_t, np.array(H)
+
+
+def bench_horizons(rep: Report, steps: int) -> dict[int, dict[str, float]]:
+    print(f"\n[3] horizon scaling: MPC step (build + solve) on {steps} closed-loop states")
+    out: dict[int, dict[str, float]] = {}
+    sec = "horizon scaling (MPC build + solve)"
+    with threadpool_limits(1):
+        for N in (10, 20, 30, 100):
+            res = {}
+            for form in (Formulation.condensed, Formulation.sparse):
+                n_steps = steps if not (form is Formulation.condensed and N >= 100) else max(10, steps // 4)
+                wall, pq, H = mpc_step_times(form, N, n_steps)
+                res[form] = (statistics.median(wall), statistics.median(pq), H)
+            (tc, qc, Hc), (ts, qs, Hs) = res[Formulation.condensed], res[Formulation.sparse]
+            n = min(len(Hc), len(Hs))
+            dH = float(np.abs(Hc[:n] - Hs[:n]).max() / max(np.abs(Hc[:n]).max(), 1e-300))
+            out[N] = {"condensed": tc, "sparse": ts}
+            auto = "sparse" if N >= AUTO_SPARSE_HORIZON else "condensed"
+            note = f"auto picks {auto}; max |dH|/max|H| = {dH:.0e}"
+            if N == 100:
+                note += f"; sparse {check(ts <= T_N100)} (5 ms)"
+            rep.add(sec, f"N = {N}: condensed / sparse (median)", f"{ms(tc)} / {ms(ts)}",
+                    f"condensed/sparse = {tc / ts:.2f}x", note)
+            rep.add(sec, f"N = {N}:   of which piqp", f"{ms(qc)} / {ms(qs)}")
+    return out
+
+
+# --------------------------------------------------------------------------- 4. do-mpc
+@contextlib.contextmanager
+def quiet() -> Iterator[None]:
+    """Silence do-mpc / IPOPT output (Python and C level)."""
+    sys.stdout.flush()
+    fd = os.dup(1)
+    with open(os.devnull, "w") as dn, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        os.dup2(dn.fileno(), 1)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                yield
+        finally:
+            os.dup2(fd, 1)
+            os.close(fd)
+
+
+def bench_dompc(rep: Report, steps: int) -> None:
+    for q_u, what in ((1.0, "paper weights Q_u = I"), (1e-6, "Q_u = 1e-6 I: bounds active")):
+        bench_dompc_one(rep, steps, q_u, what)
+
+
+def bench_dompc_one(rep: Report, steps: int, q_u: float, what: str) -> None:
+    print(f"\n[4] do-mpc side by side ({what}): the same increment MPC, {steps} closed-loop steps")
+    sec = f"do-mpc side by side (N = 10, {what})"
+    try:
+        with quiet():
+            import casadi as ca
+            import do_mpc
+    except Exception as exc:  # not installed (the optional `bench` extra) or broken
+        rep.add(sec, "do-mpc", "skipped", "", f"cannot import do-mpc/casadi: {exc}")
+        return
+    s = scenario("mpc.horizon=10", "mpc.formulation=condensed", f"mpc.Q_u={q_u}")
+    N, T = s.mpc.horizon, s.sim.dt
+    loop = build(s)
+    dm = loop.discrete
+    x0 = np.concatenate([np.asarray(s.initial.eta), np.asarray(s.initial.nu)])
+    d0 = np.array([0.1, -0.1, 0.05, 0, 0, 0])
+    dm.update(x0 + np.r_[np.zeros(6), 0.2, 0.1, 0.0, 0, 0, 0.01], d0)  # one operating point
+    A, B, c = dm.A.copy(), dm.B.copy(), dm.affine(d0)
+    qy, qu = np.asarray(s.mpc.Q_y), np.asarray(s.mpc.Q_u)
+    lo, hi = s.mpc.bounds()
+    try:
+        with quiet():
+            model = do_mpc.model.Model("discrete")
+            xs = model.set_variable("_x", "x", (12, 1))
+            tp = model.set_variable("_x", "tau_prev", (6, 1))
+            h = model.set_variable("_u", "h", (6, 1))
+            model.set_variable("_tvp", "r", (6, 1))
+            Ad, Bd, cd = ca.DM(A), ca.DM(B), ca.DM(c)
+            model.set_rhs("x", Ad @ xs + Bd @ (tp + h) + cd)
+            model.set_rhs("tau_prev", tp + h)
+            model.setup()
+            ctrl = do_mpc.controller.MPC(model)
+            ctrl.settings.n_horizon = N
+            ctrl.settings.t_step = T
+            ctrl.settings.store_full_solution = False
+            ctrl.settings.nlpsol_opts = {"ipopt.print_level": 0, "ipopt.sb": "yes",
+                                         "print_time": 0}
+            # the cost on the predicted pose K x(k+i+1) of eq 69, as a stage cost of (x_i, h_i)
+            xm, tm, hm, rm = model.x["x"], model.x["tau_prev"], model.u["h"], model.tvp["r"]
+            e = (Ad @ xm + Bd @ (tm + hm) + cd)[:6] - rm
+            lterm = ca.sum1(ca.DM(qy) * e**2) + ca.sum1(ca.DM(qu) * hm**2)
+            ctrl.set_objective(mterm=ca.DM(0.0), lterm=lterm)
+            ctrl.bounds["lower", "_u", "h"] = lo
+            ctrl.bounds["upper", "_u", "h"] = hi
+            tvp = ctrl.get_tvp_template()
+            step = {"k": 0}
+
+            def tvp_fun(t_now: float) -> Any:
+                k = step["k"]
+                for i in range(N + 1):
+                    tvp["_tvp", i, "r"] = loop.ref[min(k + 1 + i, len(loop.ref) - 1)]
+                return tvp
+
+            ctrl.set_tvp_fun(tvp_fun)
+            ctrl.setup()
+    except Exception as exc:
+        rep.add(sec, "do-mpc", "skipped", "", f"do-mpc setup failed: {type(exc).__name__}: {exc}")
+        return
+    # two closed loops on the frozen linear model (each timed in its own warm loop):
+    # do-mpc first, then rovtrack; the increments are then compared step by step
+    Solve = Callable[[int, np.ndarray, np.ndarray], np.ndarray]
+
+    def closed_loop(solve: Solve) -> tuple[list[float], np.ndarray]:
+        xa, tau_prev, times, hs = x0.copy(), np.zeros(6), [], []
+        for k in range(steps):
+            t0 = time.perf_counter()
+            hk = solve(k, xa, tau_prev)
+            times.append(time.perf_counter() - t0)
+            hs.append(hk)
+            tau_prev = tau_prev + hk
+            xa = A @ xa + B @ tau_prev + c  # the frozen linear model is the plant here
+        return times, np.array(hs)
+
+    def do_step(k: int, xa: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
+        step["k"] = k
+        z = np.r_[xa, tau_prev][:, None]
+        if k == 0:
+            ctrl.x0 = z
+            ctrl.set_initial_guess()
+        return np.asarray(ctrl.make_step(z)).ravel()
+
+    ours = CondensedMpc(s.mpc)
+    its: list[int] = []
+
+    def our_step(k: int, xa: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
+        res = ours.solve(dm, xa, d0, tau_prev, loop.ref[k + 1 : k + 1 + N])
+        its.append(res.iterations)
+        return res.h
+
+    with threadpool_limits(1):
+        with quiet():
+            t_do, h_do = closed_loop(do_step)
+        t_us, h_us = closed_loop(our_step)
+    dh = [float(np.abs(h_do[k] - h_us[k]).max() / max(np.abs(h_us[k]).max(), 1e-9))
+          for k in range(steps)]
+    md, mu = statistics.median(t_do[1:]), statistics.median(t_us[1:])
+    ratio = md / mu
+    rep.add(sec, "do-mpc make_step (IPOPT via CasADi): median", ms(md), "",
+            f"do-mpc {do_mpc.__version__}, casadi {ca.__version__}")
+    rep.add(sec, "rovtrack CondensedMpc.solve: median", us(mu), f"{ratio:,.0f}x faster",
+            f"target >= 30x: {check(ratio >= DOMPC_RATIO)}; piqp iterations {statistics.median(its):.0f}")
+    rep.add(sec, "agreement of h(k): max relative difference", f"{max(dh):.1e}", "",
+            f"same QP; max abs(h) = {np.abs(h_us).max():.3g}, IPOPT tol 1e-8; "
+            f"{int(np.sum(np.isclose(np.abs(h_us), hi)))} bounds active")
+
+
+# --------------------------------------------------------------------------- 5. throughput
+def _one_run(seed: int) -> float:
+    with threadpool_limits(1):
+        t0 = time.perf_counter()
+        run(scenario(f"seed={seed}"))
+        return time.perf_counter() - t0
+
+
+def bench_throughput(rep: Report, n_runs: int, workers: int) -> None:
+    print(f"\n[5] throughput: {n_runs} Monte Carlo runs (400 steps each), {workers} workers")
+    sec = "throughput (Monte Carlo over seeds, 400-step spiral)"
+    t0 = time.perf_counter()
+    for seed in range(max(2, n_runs // 4)):
+        _one_run(seed)
+    serial = (time.perf_counter() - t0) / max(2, n_runs // 4)
+    rep.add(sec, "1 process, in this process", f"{60 / serial:,.0f} runs/min")
+    how = "concurrent.futures.ProcessPoolExecutor"
+    try:
+        from rovtrack.executors import ExecutorKind
+        from rovtrack.sweep import monte_carlo_plan, run_sweep
+    except ImportError:
+        run_sweep = None  # type: ignore[assignment]
+    if run_sweep is not None:
+        how = "rovtrack.sweep.run_sweep, local executor"
+        plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            result = run_sweep(plan, tmp, ExecutorKind.local, workers=workers)
+            wall = time.perf_counter() - t0
+        if result.n_error:
+            rep.add(sec, "sweep", "failed", "", f"{result.n_error} points raised")
+            return
+    else:
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(workers) as pool:
+            list(pool.map(_one_run, range(n_runs)))
+        wall = time.perf_counter() - t0
+    rate = n_runs / wall * 60
+    rep.add(sec, f"{workers} worker processes ({n_runs} runs, incl. start-up)", f"{rate:,.0f} runs/min",
+            f"{rate / (60 / serial):.2f}x one process", how)
+
+
+# --------------------------------------------------------------------------- main
+def machine() -> list[str]:
+    cpu = platform.processor() or platform.machine()
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    from importlib.metadata import PackageNotFoundError, version
+
+    vers = []
+    for pkg in ("numpy", "scipy", "piqp", "do-mpc", "casadi"):
+        try:
+            vers.append(f"{pkg} {version(pkg)}")
+        except PackageNotFoundError:
+            vers.append(f"{pkg} (not installed)")
+    blas = ", ".join(sorted({f"{i.get('internal_api')} {i.get('version')}" for i in threadpool_info()}))
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return [
+        f"date: {dt.datetime.now().astimezone().strftime('%Y-%m-%d %H:%M %Z')}",
+        f"machine: {cpu}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}",
+        f"load average at start: {load:.2f} (a shared machine: numbers are noisy, medians)",
+        f"python {platform.python_version()}, rovtrack {__version__}, " + ", ".join(vers),
+        f"BLAS: {blas}",
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
+    ap.add_argument("--markdown", type=Path, help="also write the table (markdown) here")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    q = args.quick
+    header = machine()
+    print("rovtrack benchmarks\n" + "\n".join("  " + h for h in header))
+    rep = Report()
+    bench_control_step(rep, repeats=2 if q else 5)
+    bench_whole_run(rep, repeats=3 if q else 7)
+    bench_horizons(rep, steps=20 if q else 60)
+    bench_dompc(rep, steps=10 if q else 40)
+    bench_throughput(rep, n_runs=4 if q else 40, workers=args.workers)
+    md = "\n".join(["- " + h for h in header]) + "\n\n" + rep.markdown() + "\n"
+    print("\n" + md)
+    if args.markdown:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
+        args.markdown.write_text(md)
+        print(f"table written to {args.markdown}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
