@@ -22,6 +22,7 @@ How each printed defect is resolved (PAPER_NOTES 5-8):
 
 from __future__ import annotations
 
+from enum import StrEnum
 from typing import Annotated, Literal, Protocol
 
 import numpy as np
@@ -33,6 +34,15 @@ from rovtrack.discrete import DiscreteModel
 from rovtrack.kinematics import KinematicSingularityError
 
 _P0_DEFAULT = [0.09] * 3 + [0.04] * 3 + [0.01] * 6 + [0.09] * 3 + [0.0] * 3
+
+
+class Linearisation(StrEnum):
+    """How the ESKF propagates its estimate and covariance (``estimator.linearisation``)."""
+
+    #: eq 33's coefficient matrix ``A_d`` at the prior (the paper)
+    coefficient = "coefficient"
+    #: EKF form: eq 21's Euler step at the corrected estimate and its Jacobian (not in the paper)
+    jacobian = "jacobian"
 
 
 class EskfConfig(BaseModel):
@@ -58,8 +68,8 @@ class EskfConfig(BaseModel):
         description="initial pose estimate: the scenario's true initial state, or the first "
         "measurement (velocities and current start at 0 either way)",
     )
-    linearisation: Literal["coefficient", "jacobian"] = Field(
-        default="coefficient",
+    linearisation: Linearisation = Field(
+        default=Linearisation.coefficient,
         description="'coefficient': eq 33's A_d, evaluated at the prior z(k|k-1), propagates "
         "the estimate and P (the paper); 'jacobian' (not in the paper, docs/tuned.md): the "
         "corrected estimate goes through eq 21's Euler step evaluated at itself and P through "
@@ -119,7 +129,7 @@ class Eskf:
 
     def __init__(
         self, R0: Array, theta0: float, Qw: Array, z0: Array, P0: Array,
-        linearisation: str = "coefficient",
+        linearisation: Linearisation = Linearisation.coefficient,
     ) -> None:
         self.R0 = np.array(R0, dtype=np.float64)
         self.theta0 = float(theta0)
@@ -131,7 +141,7 @@ class Eskf:
         self.Bd = np.zeros((18, 6))
         self.x_hat = self.z[:12]
         self.d_hat = self.z[12:]
-        self.linearisation = linearisation
+        self.linearisation = Linearisation(linearisation)
         self._dm: DiscreteModel | None = None  # private model for linearisation='jacobian'
         self._F = np.eye(18)
 
@@ -190,7 +200,7 @@ class Eskf:
     def update(
         self, y: Array, tau: Array, model: DiscreteModel, x_next: Array, d_next: Array
     ) -> None:
-        if self.linearisation == "jacobian":
+        if self.linearisation is Linearisation.jacobian:
             try:
                 self._step_jacobian(y, tau, model)
                 return
