@@ -113,9 +113,9 @@ def control_step(s: Scenario, repeats: int) -> dict[str, list[float]]:
             t0 = pc()
             dm.update(xh, dh)
             t1 = pc()
-            qp = mpc.build(dm, xh, dh, tau_prev, loop.ref[k + 1 : k + 1 + N], None)
+            qp = mpc.build_qp(dm, xh, dh, tau_prev, loop.ref[k + 1 : k + 1 + N], None)
             t2 = pc()
-            res = mpc.solve_qp(*qp, True)  # type: ignore[call-arg]
+            res = mpc.solve_qp(*qp)
             t3 = pc()
             tau = tau_prev + res.h
             F_p = loop.allocator.allocate(tau)

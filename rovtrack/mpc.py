@@ -215,6 +215,7 @@ class CondensedMpc:
         self._solvers: dict[int, piqp.DenseSolver] = {}  # by QP size (see solve_qp)
         # argmin |h|^2_Qu over the box: the last increment of a structured model
         self._h_tail = np.minimum(np.maximum(0.0, lo), hi)
+        # the QP over h_0..h_{N-2} (structured models): its Hessian, Fortran-ordered
         self._Pr = np.zeros((6 * N - 6, 6 * N - 6), order="F")
         # --- buffers of the structured build (allocated once) ---
         n6 = 6 * N
@@ -246,6 +247,8 @@ class CondensedMpc:
         self._CT = np.zeros((N, N, 6, 6))
         self._Ltri = np.tril(np.ones((N, N)))
         self._Pmap = self._hessian_map(N)
+        # the leading 6(N-1) block of P, read in Fortran order (exactly symmetric anyway)
+        self._Prmap = np.asfortranarray(self._Pmap[: 6 * N - 6, : 6 * N - 6])
         self._Avc = np.zeros((6, 6))
         self._Pc = np.zeros((n6, n6))  # C-ordered, exactly symmetric
         self._P = self._Pc.T  # the same matrix, Fortran-ordered for piqp (no copy)
@@ -295,7 +298,7 @@ class CondensedMpc:
         next call: copy them to keep them.
         """
         if getattr(model, "structured", False):
-            return self._build_structured(model, x0, d, tau_prev, y_ref, y_offset)
+            return self._build_structured(model, x0, d, tau_prev, y_ref, y_offset, True)
         return self._build_generic(model, x0, d, tau_prev, y_ref, y_offset)
 
     def _build_generic(
@@ -333,8 +336,9 @@ class CondensedMpc:
 
     def _build_structured(
         self, model: DiscreteModel, x0: Array, d: Array, tau_prev: Array, y_ref: Array,
-        y_offset: Array | None,
+        y_offset: Array | None, full: bool,
     ) -> tuple[Array, Array]:
+        """``full``: P (6N x 6N); else only its leading 6(N-1) block (:meth:`solve_qp`)."""
         N = self.N
         G, Av, Bv = model.G, model.Av, model.Bv
         # Krylov blocks X[j] = A_v^j [B_v | v_0 | c_v], c_v = B_v tau_prev + E_v d + e0_v
@@ -369,21 +373,35 @@ class CondensedMpc:
         T = np.matmul(SL.transpose(0, 1, 3, 2), QS, out=self._T)
         T[0, 0] = self._Qu2  # T[0, 0] = S_0^T Q S_0 = 0: carries 2 Q_u into every diagonal block
         CT = np.matmul(self._Ltri, T.reshape(N, N, 36), out=self._CT.reshape(N, N, 36))
-        np.take(CT.reshape(-1), self._Pmap, out=self._Pc)
+        if full:
+            np.take(CT.reshape(-1), self._Pmap, out=self._Pc)
+        else:
+            np.take(CT.reshape(-1), self._Prmap, out=self._Pr)
         # q = 2 Theta^T Qbar_y (Y_free - Y_d) (eqs 71-72): q_j = sum_m S_m^T e_{j+m}
         ep = self._epad
         np.multiply(err, self._qy2, out=ep[:N])
         Eg = np.take(ep, self._kd, axis=0, out=self._Eg)
         q = np.matmul(Eg.reshape(N, 6 * N), S.reshape(6 * N, 6), out=self._q)
-        return self._P, q.reshape(6 * N)
+        return (self._P if full else self._Pr), q.reshape(6 * N)
 
     def solve(
         self, model: DiscreteModel, x0: Array, d: Array, tau_prev: Array, y_ref: Array,
         y_offset: Array | None = None,
     ) -> MpcResult:
         """Optimal increment sequence for the current estimate (eq 73)."""
-        P, q = self.build(model, x0, d, tau_prev, y_ref, y_offset)
-        return self.solve_qp(P, q, getattr(model, "structured", False))
+        return self.solve_qp(*self.build_qp(model, x0, d, tau_prev, y_ref, y_offset))
+
+    def build_qp(
+        self, model: DiscreteModel, x0: Array, d: Array, tau_prev: Array, y_ref: Array,
+        y_offset: Array | None = None,
+    ) -> tuple[Array, Array, bool]:
+        """The QP :meth:`solve` hands to :meth:`solve_qp`: ``(P, q, last_decoupled)``; for a
+        structured model ``P`` is only the leading 6(N-1) block (see :meth:`solve_qp`)."""
+        if getattr(model, "structured", False):
+            P, q = self._build_structured(model, x0, d, tau_prev, y_ref, y_offset, False)
+            return P, q, True
+        P, q = self._build_generic(model, x0, d, tau_prev, y_ref, y_offset)
+        return P, q, False
 
     def solve_qp(self, P: Array, q: Array, last_decoupled: bool = False) -> MpcResult:
         """Solve the QP ``(P, q)`` of :meth:`build` (piqp set up on the first call).
@@ -400,8 +418,10 @@ class CondensedMpc:
             m = 6 * self.N - 6
             if m == 0:  # N = 1: no increment reaches the outputs
                 return MpcResult(tail.copy(), tail[None, :].copy(), QP_SOLVED, 0, 0.0)
-            self._Pr[...] = P[:m, :m]
-            P, q = self._Pr, q[:m]
+            if P.shape[0] != m:  # the full P of build(): its leading block
+                self._Pr[...] = P[:m, :m]
+                P = self._Pr
+            q = q[:m]
         n = len(q)
         t0 = time.perf_counter()
         try:
