@@ -77,7 +77,7 @@ class MpcConfig(BaseModel):
     eps_rel: float = Field(default=1e-9, gt=0, description="piqp relative tolerance")
     formulation: Formulation = Field(
         default=Formulation.auto,
-        description="QP form: condensed (dense, 6N variables) | sparse (states as variables, "
+        description="QP form: condensed (dense, the increments only) | sparse (states as variables, "
         f"multistage KKT) | auto (condensed below N = {AUTO_SPARSE_HORIZON}, else sparse)",
     )
 
