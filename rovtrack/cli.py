@@ -224,10 +224,14 @@ def reproduce_cmd(
     force: Annotated[bool, typer.Option(help="re-run even if config and code are unchanged")] = False,
     set_: SetOpt = None,
     report: Annotated[bool, typer.Option(help="build the report afterwards")] = True,
+    tuned: Annotated[
+        bool, typer.Option(help="also run the 12 tuned scenarios CONFIGS/tuned/ (not the paper's settings)")
+    ] = True,
 ) -> None:
-    """Run the 12 paper scenarios + 6 honest variants in parallel (unchanged ones are
-    skipped), then build the report. Exit 1 if a run failed."""
-    from rovtrack.reproduce import paper_jobs, reproduce
+    """Run the 12 paper scenarios + 6 honest variants (+ the 12 tuned scenarios as
+    tuned_<stem>) in parallel (unchanged ones are skipped), then build the report. Exit 1 if
+    a run failed."""
+    from rovtrack.reproduce import paper_jobs, reproduce, tuned_jobs
 
     def show(r: object) -> None:
         from rovtrack.reproduce import JobResult
@@ -237,7 +241,10 @@ def reproduce_cmd(
         note = f" ({r.seconds:.1f} s{extra})" if r.status == "ran" else f" ({r.message})"
         console.print(f"{r.status:>7} {r.name}{note}", highlight=False, markup=False)
 
-    done = reproduce(paper_jobs(configs, set_ or []), results, jobs, force, show)
+    job_list = paper_jobs(configs, set_ or [])
+    if tuned:
+        job_list += tuned_jobs(configs / "tuned", set_ or [])
+    done = reproduce(job_list, results, jobs, force, show)
     failed = [r for r in done if r.status == "failed"]
     console.print(
         f"{len(done)} runs: {sum(r.status == 'ran' for r in done)} ran, "
@@ -256,8 +263,9 @@ def report_cmd(
         Path, typer.Option(help="scenario folder (feasibility check when no run has a config)")
     ] = Path("configs"),
 ) -> None:
-    """Figures 4-13, Table 2, the sine table, the feasibility check and report.md from the
-    run folders. Builds what exists and lists what is missing; exit 1 if no run was found."""
+    """Figures 4-13, Table 2, the sine table, the feasibility check, the tuned-scenario
+    tables and figures and report.md from the run folders. Builds what exists and lists what
+    is missing; exit 1 if no run was found."""
     raise typer.Exit(code=0 if _build_report(results, out, configs) else 1)
 
 

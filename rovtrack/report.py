@@ -45,7 +45,7 @@ from rovtrack import feasibility  # noqa: E402
 from rovtrack.config import ConfigError, Scenario, scenario_from_dict  # noqa: E402
 from rovtrack.log import SimLog, read_h5  # noqa: E402
 from rovtrack.metrics import compute as compute_metrics  # noqa: E402
-from rovtrack.reproduce import CURRENTS, HONEST_SUFFIX, PAPER_SCENARIOS  # noqa: E402
+from rovtrack.reproduce import CURRENTS, HONEST_SUFFIX, PAPER_SCENARIOS, TUNED_PREFIX  # noqa: E402
 
 #: one feasibility case: (trajectory, current label, current [m/s] or None, result)
 Case = tuple[str, str, np.ndarray | None, feasibility.Feasibility]
@@ -565,6 +565,204 @@ def _save(fig: Any, out: Path, stem: str, formats: tuple[str, ...] = ("png", "pd
 
 
 # --------------------------------------------------------------------------------------
+# tuned scenarios (NOT the paper's settings: configs/tuned/, docs/tuned.md)
+# --------------------------------------------------------------------------------------
+#: start of the "after the transient" window of the tuned tables [s] (docs/tuned.md)
+TUNED_WINDOW = 30.0
+#: attitude error RMS [rad] above which a run that is not flagged as diverged has lost its
+#: attitude ("tumbles" in docs/tuned.md)
+TUMBLE_ATT_RMS = 2.0
+TUNED_FIGURES = {traj: f"fig_tuned_{traj}_errors" for traj in ("spiral", "sine")}
+TUNED_TABLES = {traj: f"table_tuned_{traj}" for traj in ("spiral", "sine")}
+TUNED_TITLE = "## Tuned scenarios (NOT the paper's settings)"
+
+
+def expected_tuned_runs() -> list[str]:
+    """``tuned_<stem>`` for the twelve paper stems (configs/tuned/<stem>.yaml)."""
+    return [TUNED_PREFIX + n for n in PAPER_SCENARIOS]
+
+
+def _window(run: Run, t_start: float) -> dict[str, Any]:
+    """Metrics over ``t >= t_start``: from the log, else from metrics.csv if its window is it."""
+    if run.log is not None:
+        return compute_metrics(run.log, t_start)
+    if run.metrics is not None and math.isclose(_f(run.metrics.get("t_start")), t_start):
+        return run.metrics
+    return {}
+
+
+def tuned_table(tuned: dict[str, Run], runs: dict[str, Run], trajectory: str) -> pd.DataFrame:
+    """One row per current and noise case: the tuned run (whole run and ``t >= 30 s``) beside
+    the paper's numbers and the literal run's ``err_mean`` (its window, t >= 0)."""
+    rows: list[dict[str, Any]] = []
+    for cur in CURRENTS:
+        for noisy in (False, True):
+            stem = f"{trajectory}_{cur}{'' if noisy else '_clean'}"
+            name = TUNED_PREFIX + stem
+            p_avg, p_rms = PAPER[(trajectory, cur, noisy)]
+            lit = runs.get(stem)
+            lm = lit.metrics if lit is not None and lit.metrics is not None else {}
+            run = tuned.get(name)
+            a = _window(run, 0.0) if run is not None and _usable(run) else {}
+            b = _window(run, TUNED_WINDOW) if run is not None and a else {}
+            sc = run.scenario if run is not None else None
+            div = bool(a) and run is not None and run.diverged
+            dt = run.log.dt if run is not None and run.log is not None else math.nan
+            att = _f(b.get("att_err_rms"))
+            rows.append({
+                "scenario": name,
+                "label": sc.provenance.label if sc is not None else "",
+                "current": cur,
+                "noise": "with" if noisy else "without",
+                "paper_average_m": p_avg,
+                "paper_rms_m": p_rms,
+                "literal_scenario": stem,
+                "literal_err_mean_m": _f(lm.get("err_mean")),
+                "literal_t_start_s": _f(lm.get("t_start")),
+                "literal_diverged_time_s": (
+                    _f(lm.get("diverged_time")) if lit is not None and lm and lit.diverged else math.nan
+                ),
+                "err_mean_m": _f(a.get("err_mean")),
+                "rms_axis_mean_m": _f(a.get("rms_axis_mean")),
+                "err_max_m": _f(a.get("err_max")),
+                "err_mean_30_m": _f(b.get("err_mean")),
+                "rms_axis_mean_30_m": _f(b.get("rms_axis_mean")),
+                "err_max_30_m": _f(b.get("err_max")),
+                "att_err_rms_30_rad": att,
+                "attitude_lost": bool(math.isfinite(att) and att > TUMBLE_ATT_RMS),
+                "window_end_s": _f(a.get("n_steps")) * dt,
+                "diverged": div,
+                "diverged_time_s": _f(a.get("diverged_time")) if div else math.nan,
+                "changes": " ".join(sc.provenance.changes.split()) if sc is not None else "",
+                "status": "ok" if a else "missing",
+            })
+    return pd.DataFrame(rows)
+
+
+def tuned_markdown(df: pd.DataFrame) -> str:
+    w0, w1 = "t ≥ 0", f"t ≥ {TUNED_WINDOW:g} s"
+    header = [
+        "scenario (TUNED)", "current", "noise", "paper average", "paper RMS",
+        f"literal err_mean ({w0})", f"tuned err_mean ({w0})", f"tuned rms_axis_mean ({w0})",
+        f"tuned err_max ({w0})", f"tuned err_mean ({w1})", f"tuned rms_axis_mean ({w1})",
+        f"tuned err_max ({w1})", "diverged",
+    ]
+    rows = []
+    tuples: Any = df.itertuples(index=False)
+    for r in tuples:
+        if math.isfinite(r.literal_err_mean_m):
+            lit = _fmt(r.literal_err_mean_m)
+            if math.isfinite(r.literal_diverged_time_s):
+                lit += f" (diverged at {r.literal_diverged_time_s:g} s)"
+        else:
+            lit = "missing"
+        head = [f"`{r.scenario}`", CURRENT_LABEL[r.current], r.noise, r.paper_average_m,
+                r.paper_rms_m, lit]
+        if r.status == "missing":
+            rows.append([*head, "missing", "", "", "", "", "", ""])
+            continue
+        if r.diverged:
+            div = f"**yes, at t = {r.diverged_time_s:g} s**"
+        elif r.attitude_lost:
+            div = (f"no, but attitude lost (attitude error RMS {r.att_err_rms_30_rad:.2g} rad "
+                   f"for {w1})")
+        else:
+            div = "no"
+        rows.append([*head, r.err_mean_m, r.rms_axis_mean_m, r.err_max_m, r.err_mean_30_m,
+                     r.rms_axis_mean_30_m, r.err_max_30_m, div])
+    table = markdown_table(header, rows, "lllrrrrrrrrrl")
+    by_text: dict[str, list[str]] = {}  # scenarios with the same changes share one line
+    every: Any = df.itertuples(index=False)
+    for r in every:
+        if r.status == "ok":
+            by_text.setdefault(f"(provenance.label: {r.label or '?'}): {r.changes}", []).append(r.scenario)
+    changes = [", ".join(f"`{n}`" for n in ns) + f" {text}" for text, ns in by_text.items()]
+    return (table + "\n\nWhat the tuned scenarios change (`provenance.changes` of the stored "
+            "configuration):\n\n" + "\n".join(f"- {c}" for c in changes))
+
+
+def _tuned_section(
+    tuned: dict[str, Run], md: dict[str, str], figs: list[str], tuned_doc: str
+) -> str:
+    n_div = sum(r.diverged for r in tuned.values())
+    L = [f"\n{TUNED_TITLE}\n"]
+    L.append(
+        "**These runs do not use the paper's settings.** `configs/tuned/<stem>.yaml` "
+        "(`provenance.label: tuned`, run as `tuned_<stem>`) extend the literal scenario and "
+        "change the MPC weights and horizon, the ESKF's noise model and linearisation and, for "
+        "the sine, the increment bounds (each scenario's `provenance.changes` is listed under "
+        "its table; the reasons and a three-seed study are in "
+        f"[docs/tuned.md]({tuned_doc})). Plant, vehicle, references, initial states, currents "
+        "and measurement noise are the paper's, and no tuned run puts the realised noise in "
+        "the MPC cost (`mpc.noise_in_cost: false`). They show what the method gives once "
+        "tuned, not what the paper's settings give; seed 0 only.\n"
+    )
+    L.append(
+        f"{len(tuned)} of {len(expected_tuned_runs())} tuned runs found, {n_div} diverged. "
+        "Metrics from each `log.h5` with `rovtrack.metrics.compute(log, t_start)`: over the "
+        f"whole run (t ≥ 0, the window of the paper tables above, including the 5 m / 8.7 m "
+        f"initial offset) and after the transient (t ≥ {TUNED_WINDOW:g} s). *literal err_mean* "
+        "is the paper-settings run of the same scenario (noisy: with n(k) in the MPC cost), "
+        "over its own window, up to its divergence. *attitude lost*: not flagged as "
+        f"diverged but the attitude error RMS exceeds {TUMBLE_ATT_RMS:g} rad (the vehicle "
+        "tumbles). Metres unless stated.\n"
+    )
+    for traj, title in (("spiral", "spiral (eq 80, 0 <= t < 200 s)"),
+                        ("sine", "sine (eq 79, 0 <= t < 100 s)")):
+        L.append(f"### TUNED {title}\n")
+        L.append(md[traj] + "\n")
+        L.append(f"CSV: [{TUNED_TABLES[traj]}.csv]({TUNED_TABLES[traj]}.csv).\n")
+    for stem in figs:
+        traj = next(t for t, st in TUNED_FIGURES.items() if st == stem)
+        L.append(f"### TUNED {traj}: position-error norm, without and with noise\n")
+        L.append(f"![TUNED {traj} position errors]({stem}.png)\n")
+    return "\n".join(L)
+
+
+def _fig_tuned_errors(trajectory: str, tuned: dict[str, Run]) -> tuple[Any, int]:
+    """|p_d - p| of the six tuned runs of one trajectory, without and with noise (log y)."""
+    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.4), squeeze=False, sharey=True)
+    n_curves = 0
+    for j, noisy in enumerate((False, True)):
+        ax = axes[0, j]
+        ax.set_title(f"TUNED {trajectory}, {'with' if noisy else 'without'} measurement noise")
+        missing, duration = [], 0.0
+        for i, cur in enumerate(CURRENTS):
+            name = f"{TUNED_PREFIX}{trajectory}_{cur}{'' if noisy else '_clean'}"
+            run = tuned.get(name)
+            if run is None or run.log is None:
+                missing.append(name)
+                continue
+            log = run.log
+            t = log.dt * np.arange(len(log.x))
+            e = np.linalg.norm(log.ref[:, :3] - log.x[:, :3], axis=1)
+            ax.plot(t, e, color=f"C{i}", lw=0.9, label=f"tuned, {CURRENT_LABEL[cur]}")
+            ax.axhline(PAPER[(trajectory, cur, noisy)][0], color=f"C{i}", ls=":", lw=0.9,
+                       label="paper's average (dotted, per current)" if i == 0 else None)
+            if run.diverged:
+                ok = np.flatnonzero(np.isfinite(e))
+                if ok.size:
+                    ax.plot(t[ok[-1]], e[ok[-1]], "x", color="r", ms=6, label="divergence (run ends)")
+            duration = max(duration, _duration(run))
+            n_curves += 1
+        if missing:
+            _missing_panel(ax, "missing:\n" + "\n".join(missing))
+        if duration > 0:
+            ax.set_yscale("log")
+            ax.set_xlim(0, duration)
+            if duration > TUNED_WINDOW:
+                ax.axvline(TUNED_WINDOW, color="0.4", ls="--", lw=0.8,
+                           label=f"t = {TUNED_WINDOW:g} s (start of the after-transient window)")
+        ax.set_xlabel("time t [s]")
+    axes[0, 0].set_ylabel("position error $|p_d - p|$ [m]")
+    fig.suptitle(f"TUNED settings (configs/tuned/, NOT the paper's): {trajectory}, "
+                 "position-error norm", fontsize=9)
+    fig.tight_layout(rect=(0, 0.13, 1, 1))
+    _legend_below(fig, axes.flat, ncol=3)
+    return fig, n_curves
+
+
+# --------------------------------------------------------------------------------------
 # the report
 # --------------------------------------------------------------------------------------
 @dataclass
@@ -707,8 +905,9 @@ def _outputs(out: Path) -> list[Path]:
     """Every file name :func:`build` may write (and so may replace) in ``out``."""
     stems = [spec.stem for spec in FIGURES] + ["fig_feasibility"]
     names = [f"{st}.{ext}" for st in stems for ext in ("png", "pdf")]
-    names += [f"{t}.{ext}" for t in ("table2_spiral", "table_sine", "feasibility")
-              for ext in ("csv", "md")]
+    names += [f"{st}.{ext}" for st in TUNED_FIGURES.values() for ext in ("png", "pdf")]
+    names += [f"{t}.{ext}" for t in ("table2_spiral", "table_sine", "feasibility",
+                                     *TUNED_TABLES.values()) for ext in ("csv", "md")]
     return [out / n for n in [*names, "report.md"]]
 
 
@@ -720,12 +919,12 @@ def build(
     results = Path(results)
     out = Path(out) if out is not None else results / "report"
     res = ReportResult(out)
-    names = expected_runs()
+    names, tuned_names = expected_runs(), expected_tuned_runs()
     if results.is_dir():
-        runs = load_runs(results, names)
+        every = load_runs(results, [*names, *tuned_names])
     else:
-        runs = {n: Run(n, notes=[f"{results} does not exist"]) for n in names}
-    for n, r in runs.items():
+        every = {n: Run(n, notes=[f"{results} does not exist"]) for n in [*names, *tuned_names]}
+    for n, r in every.items():
         if _usable(r):
             res.found.append(n)
             res.problems += [f"{n}: {note}" for note in r.notes]
@@ -737,12 +936,17 @@ def build(
     out.mkdir(parents=True, exist_ok=True)
     for old in _outputs(out):  # no stale figure survives a rebuild from fewer runs
         old.unlink(missing_ok=True)
-    runs = {n: r for n, r in runs.items() if _usable(r)}
+    runs = {n: every[n] for n in names if _usable(every[n])}
+    tuned = {n: every[n] for n in tuned_names if _usable(every[n])}
     for n, r in runs.items():
         label = r.scenario.provenance.label if r.scenario is not None else None
         if label is not None and not n.endswith(HONEST_SUFFIX) and label != "paper":
             res.problems.append(f"{n}: provenance.label is '{label}', not 'paper': not the "
                                 "paper's literal settings")
+    for n, r in tuned.items():
+        label = r.scenario.provenance.label if r.scenario is not None else None
+        if label is not None and label != "tuned":
+            res.problems.append(f"{n}: provenance.label is '{label}', not 'tuned'")
 
     with plt.rc_context(STYLE):  # type: ignore[arg-type]
         figures: list[tuple[FigureSpec | None, str, str]] = []
@@ -764,6 +968,20 @@ def build(
         cases = feasibility_cases(runs, configs)
         if cases:
             res.written += _save(_fig_feasibility(cases), out, "fig_feasibility", formats)
+        tuned_figs: list[str] = []
+        for traj, stem in TUNED_FIGURES.items():
+            try:
+                fig, n_curves = _fig_tuned_errors(traj, tuned)
+            except Exception as exc:
+                plt.close("all")
+                res.problems.append(f"tuned {traj} figure: not drawn ({type(exc).__name__}: {exc})")
+                continue
+            if n_curves == 0:
+                plt.close(fig)
+                res.problems.append(f"tuned {traj} figure: no run to draw (all tuned {traj} runs missing)")
+                continue
+            res.written += _save(fig, out, stem, formats)
+            tuned_figs.append(stem)
 
     tables: dict[str, pd.DataFrame] = {}
     md_tables: dict[str, str] = {}
@@ -774,6 +992,13 @@ def build(
         res.written.append(out / f"{stem}.csv")
         md_tables[traj] = comparison_markdown(df)
         _write_text(out / f"{stem}.md", md_tables[traj] + "\n", res)
+    tuned_md: dict[str, str] = {}
+    for traj, stem in TUNED_TABLES.items():
+        tdf = tuned_table(tuned, runs, traj)
+        tdf.to_csv(out / f"{stem}.csv", index=False)
+        res.written.append(out / f"{stem}.csv")
+        tuned_md[traj] = tuned_markdown(tdf)
+        _write_text(out / f"{stem}.md", f"{TUNED_TITLE}: {traj}\n\n{tuned_md[traj]}\n", res)
     feas_md = ""
     if cases:
         fdf = feasibility_frame(cases)
@@ -787,7 +1012,9 @@ def build(
                       Path(__file__).resolve().parents[1] / "docs" / "paper.md"]
         paper_md = next((c for c in candidates if c.is_file()), candidates[0])
     link = Path(os.path.relpath(paper_md.resolve(), out.resolve())).as_posix()
+    tuned_doc = Path(os.path.relpath(paper_md.resolve().with_name("tuned.md"), out.resolve())).as_posix()
     md = _report_md(res, runs, tables, md_tables, feas_md, cases, figures, link, results)
+    md += _tuned_section(tuned, tuned_md, tuned_figs, tuned_doc)
     _write_text(out / "report.md", md, res)
     return res
 
@@ -804,10 +1031,12 @@ def _report_md(
     L.append("# Reproduction of Long et al. (2021), section 4: ESKF-based MPC for ROV tracking\n")
     L.append(
         f"Generated by `rovtrack report` on {_dt.datetime.now().strftime('%Y-%m-%d %H:%M')} "
-        f"from `{results}`: {len(res.found)} of {len(res.found) + len(res.missing)} runs found "
+        f"from `{results}`: {len(runs)} of {len(expected_runs())} paper runs found "
         f"(rovtrack {', '.join(versions) or '?'}, code at {', '.join(commits) or '?'}). "
-        "All runs use the paper's literal section-4 settings (`provenance.label: paper`); the "
-        "`*_honest` runs differ only in `mpc.noise_in_cost: false`.\n"
+        "All runs up to the last section use the paper's literal section-4 settings "
+        "(`provenance.label: paper`); the `*_honest` runs differ only in "
+        "`mpc.noise_in_cost: false`. The `tuned_*` runs of the last section, **Tuned "
+        "scenarios (NOT the paper's settings)**, do not.\n"
     )
     if res.missing or res.problems:
         L.append("## What is missing\n")

@@ -4,6 +4,8 @@ The jobs are the twelve paper scenarios ``configs/{sine,spiral}_{none,constant,r
 [_clean].yaml`` and, for each of the six noisy ones (which turn ``mpc.noise_in_cost`` on, as
 eqs 60-72 do), an *honest* variant ``<name>_honest`` run with ``mpc.noise_in_cost=false``
 (PAPER_NOTES 11), so the report shows Table 2 with and without the oracle noise term.
+The twelve *tuned* scenarios ``configs/tuned/<stem>.yaml`` (``provenance.label: tuned``, NOT
+the paper's settings, docs/tuned.md) run as ``tuned_<stem>`` (:func:`tuned_jobs`).
 Each job writes ``results/<name>/{log.h5, metrics.csv, run.json}``.
 
 **Skipping.** ``run.json`` stores a key: the SHA-256 of the resolved configuration YAML
@@ -53,6 +55,8 @@ HONEST_OVERRIDES = (
     "provenance.changes=mpc.noise_in_cost=false (the realised measurement noise is not in the "
     "MPC cost; eqs 60-72 put it there, PAPER_NOTES 11)",
 )
+#: output-folder prefix of the tuned scenarios (the tuned files set ``name: tuned_<stem>`` too)
+TUNED_PREFIX = "tuned_"
 RUN_FILE = "run.json"
 
 
@@ -85,6 +89,12 @@ def paper_jobs(configs: Path, overrides: Sequence[str] = (), honest: bool = True
             hname = name + HONEST_SUFFIX
             jobs.append(Job(hname, path, (*HONEST_OVERRIDES, f"name={hname}", *overrides)))
     return jobs
+
+
+def tuned_jobs(folder: Path, overrides: Sequence[str] = ()) -> list[Job]:
+    """The twelve tuned scenarios ``folder/<stem>.yaml`` -> ``tuned_<stem>`` (a missing file
+    becomes a failed job, as any invalid configuration)."""
+    return [Job(TUNED_PREFIX + s, folder / f"{s}.yaml", tuple(overrides)) for s in PAPER_SCENARIOS]
 
 
 def is_up_to_date(out_dir: Path, key: str) -> bool:
