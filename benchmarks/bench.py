@@ -232,7 +232,7 @@ def bench_horizons(rep: Report, steps: int) -> dict[int, dict[str, float]]:
             dH = float(np.abs(Hc[:n] - Hs[:n]).max() / max(np.abs(Hc[:n]).max(), 1e-300))
             out[N] = {"condensed": tc, "sparse": ts}
             auto = "sparse" if N >= AUTO_SPARSE_HORIZON else "condensed"
-            note = f"auto picks {auto}; max |dH|/max|H| = {dH:.0e}"
+            note = f"auto picks {auto}; max abs(dH) / max abs(H) = {dH:.0e}"
             if N == 100:
                 note += f"; sparse {check(ts <= T_N100)} (5 ms)"
             rep.add(sec, f"N = {N}: condensed / sparse (median)", f"{ms(tc)} / {ms(ts)}",
