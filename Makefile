@@ -24,9 +24,10 @@ lint: install
 clean:
 	rm -rf $(VENV) build *.egg-info
 
-# The paper's section 4 end to end: 12 scenarios + 6 honest variants in parallel (one BLAS
-# thread per worker; unchanged runs are skipped, see rovtrack/reproduce.py), then the report
-# in results/report/. FORCE=1 re-runs everything.
+# The paper's section 4 end to end: 12 scenarios + 6 honest variants + the 12 tuned scenarios
+# (configs/tuned/, not the paper's settings) in parallel (one BLAS thread per worker; unchanged
+# runs are skipped, see rovtrack/reproduce.py), then the report in results/report/. FORCE=1
+# re-runs everything.
 .PHONY: reproduce golden
 reproduce: install
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/rovtrack reproduce $(if $(FORCE),--force)

@@ -7,6 +7,10 @@ the six honest variants (see :mod:`rovtrack.reproduce`) and writes into ``<out>`
   position errors, desired forces of the 7 thrusters), plus ``fig_feasibility``;
 * ``table2_spiral.{csv,md}`` and ``table_sine.{csv,md}``: ours beside the paper's numbers;
 * ``feasibility.{csv,md}``: inverse dynamics along each reference against the h bounds;
+* the twelve *tuned* runs ``tuned_<stem>`` (configs/tuned/, NOT the paper's settings, in a
+  section of their own): ``table_tuned_{spiral,sine}.{csv,md}`` (whole run and ``t >= 30 s``
+  from the log, the literal run's ``err_mean``, ``provenance.changes``) and
+  ``fig_tuned_{spiral,sine}_errors`` (error norm, log scale);
 * ``report.md`` embedding all of them.
 
 **Which metric is set against the paper** (PAPER_NOTES 18): the paper's "average" against
@@ -19,7 +23,7 @@ up to the last state; for a diverged run, up to the divergence.
 **Partial results.** Missing or unreadable runs are listed; every figure and table is
 built from what exists (a missing panel says so). :func:`build` returns a
 :class:`ReportResult`; the ``report`` command exits 0 if anything was built and 1 if no
-run of any paper scenario was found (then nothing is written).
+run of any scenario (paper or tuned) was found (then nothing is written).
 """
 
 from __future__ import annotations

@@ -35,7 +35,7 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def built(results: Path) -> report.ReportResult:
     res = report.build(results, configs=CONFIGS, formats=("png",))
-    assert res.built and not res.missing, res.problems
+    assert res.built and res.missing == report.expected_tuned_runs(), res.problems  # no tuned run
     return res
 
 
@@ -124,7 +124,7 @@ def test_feasibility_table_flags_the_sine(built: report.ReportResult) -> None:
 
 def test_empty_folder_builds_nothing_and_exits_1(tmp_path: Path) -> None:
     res = report.build(tmp_path, configs=CONFIGS)
-    assert not res.built and len(res.missing) == 18 and not (tmp_path / "report").exists()
+    assert not res.built and len(res.missing) == 18 + 12 and not (tmp_path / "report").exists()
     r = CliRunner().invoke(app, ["report", str(tmp_path / "does-not-exist")])
     assert r.exit_code == 1 and isinstance(r.exception, SystemExit)
     assert "nothing to report" in r.output
