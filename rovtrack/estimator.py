@@ -139,6 +139,12 @@ class Eskf:
         self._R = self.R0 / (1.0 + self.theta0)
         self.Ad = np.eye(18)
         self.Bd = np.zeros((18, 6))
+        # scratch of step() (no allocation per step besides the new z)
+        self._S = np.zeros((6, 6))
+        self._innov = np.zeros(6)
+        self._zc = np.zeros(18)
+        self._M = np.zeros((18, 18))
+        self._AM = np.zeros((18, 18))
         self.x_hat = self.z[:12]
         self.d_hat = self.z[12:]
         self.linearisation = Linearisation(linearisation)
@@ -175,23 +181,27 @@ class Eskf:
         """
         P, Ad = self.P, self.Ad
         Pr = P[:6, :]  # K_d P
-        S = P[:6, :6] + self._R  # K_d P K_d^T + R0/(1+theta0)
-        _, Lt, info = dposv(S, Pr)  # S^-1 K_d P = L^T
+        S = np.add(P[:6, :6], self._R, out=self._S)  # K_d P K_d^T + R0/(1+theta0), symmetric
+        _, Lt, info = dposv(S.T, Pr, overwrite_a=True)  # S^-1 K_d P = L^T (S.T: Fortran, no copy)
         if info != 0:  # S not positive definite (never with R0 > 0): general solve
-            Lt = np.linalg.solve(S, Pr)
-        innov = y - self.z[:6]
-        zc = self.z + innov @ Lt  # z + L innov
+            try:
+                Lt = np.linalg.solve(P[:6, :6] + self._R, Pr)
+            except np.linalg.LinAlgError:  # P no longer finite: a NaN estimate ends the run
+                Lt = np.full_like(Pr, np.nan)
+        innov = np.subtract(y, self.z[:6], out=self._innov)
+        zc = np.dot(innov, Lt, out=self._zc)
+        zc += self.z  # z + L innov
         z = Ad @ zc  # eq 29, W_hat = 0 (eq 39-40, d_bar undefined)
         z += self.Bd @ u
         if w is not None:
             z += w
-        M = P - Lt.T @ Pr  # P - L K_d P
-        Pn = Ad @ M
-        Pn = Pn @ Ad.T  # eq 32
-        Pn *= 1.0 + self.theta0
+        M = np.matmul(Lt.T, Pr, out=self._M)
+        np.subtract(P, M, out=M)  # P - L K_d P
+        AM = np.matmul(Ad, M, out=self._AM)
+        Pn = AM @ Ad.T  # eq 32 without its factor
+        Pn = Pn + Pn.T  # a new array: callers may keep the previous P
+        Pn *= 0.5 * (1.0 + self.theta0)
         Pn += self.Qw
-        Pn += Pn.T
-        Pn *= 0.5
         self.P = Pn
         self.z = z
         self.x_hat = z[:12]
