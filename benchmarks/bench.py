@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import datetime as dt
 import io
+import math
 import os
 import platform
 import statistics
@@ -391,17 +392,21 @@ def bench_throughput(rep: Report, n_runs: int, workers: int) -> None:
         from rovtrack.sweep import monte_carlo_plan, run_sweep
     except ImportError:
         run_sweep = None  # type: ignore[assignment]
+    wall = math.nan
     if run_sweep is not None:
         how = "rovtrack.sweep.run_sweep, local executor"
-        plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            result = run_sweep(plan, tmp, ExecutorKind.local, workers=workers)
-            wall = time.perf_counter() - t0
-        if result.n_error:
-            rep.add(sec, "sweep", "failed", "", f"{result.n_error} points raised")
-            return
-    else:
+        try:
+            plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                result = run_sweep(plan, tmp, ExecutorKind.local, workers=workers)
+                wall = time.perf_counter() - t0
+            if result.n_error:
+                raise RuntimeError(f"{result.n_error} points raised")
+        except Exception as exc:  # the sweep engine changed or failed: plain process pool
+            how = f"ProcessPoolExecutor (rovtrack.sweep failed: {type(exc).__name__}: {exc})"
+            wall = math.nan
+    if not math.isfinite(wall):
         t0 = time.perf_counter()
         with ProcessPoolExecutor(workers) as pool:
             list(pool.map(_one_run, range(n_runs)))
