@@ -573,9 +573,9 @@ def _save(fig: Any, out: Path, stem: str, formats: tuple[str, ...] = ("png", "pd
 # --------------------------------------------------------------------------------------
 #: start of the "after the transient" window of the tuned tables [s] (docs/tuned.md)
 TUNED_WINDOW = 30.0
-#: attitude error RMS [rad] above which a run that is not flagged as diverged has lost its
-#: attitude ("tumbles" in docs/tuned.md)
-TUMBLE_ATT_RMS = 2.0
+#: attitude error RMS over t >= TUNED_WINDOW [rad] above which a run that is not flagged as
+#: diverged has lost its attitude ("tumbles" in docs/tuned.md); the working runs stay below 0.1
+TUMBLE_ATT_RMS = 1.0
 TUNED_FIGURES = {traj: f"fig_tuned_{traj}_errors" for traj in ("spiral", "sine")}
 TUNED_TABLES = {traj: f"table_tuned_{traj}" for traj in ("spiral", "sine")}
 TUNED_TITLE = "## Tuned scenarios (NOT the paper's settings)"
@@ -637,6 +637,8 @@ def tuned_table(tuned: dict[str, Run], runs: dict[str, Run], trajectory: str) ->
                 "window_end_s": _f(a.get("n_steps")) * dt,
                 "diverged": div,
                 "diverged_time_s": _f(a.get("diverged_time")) if div else math.nan,
+                "diverged_reason": (run.log.diverged_reason if div and run is not None
+                                    and run.log is not None else ""),
                 "changes": " ".join(sc.provenance.changes.split()) if sc is not None else "",
                 "status": "ok" if a else "missing",
             })
@@ -666,7 +668,8 @@ def tuned_markdown(df: pd.DataFrame) -> str:
             rows.append([*head, "missing", "", "", "", "", "", ""])
             continue
         if r.diverged:
-            div = f"**yes, at t = {r.diverged_time_s:g} s**"
+            div = f"**yes, at t = {r.diverged_time_s:g} s**" + (
+                f" ({r.diverged_reason})" if r.diverged_reason else "")
         elif r.attitude_lost:
             div = (f"no, but attitude lost (attitude error RMS {r.att_err_rms_30_rad:.2g} rad "
                    f"for {w1})")
@@ -708,8 +711,9 @@ def _tuned_section(
         f"initial offset) and after the transient (t ≥ {TUNED_WINDOW:g} s). *literal err_mean* "
         "is the paper-settings run of the same scenario (noisy: with n(k) in the MPC cost), "
         "over its own window, up to its divergence. *attitude lost*: not flagged as "
-        f"diverged but the attitude error RMS exceeds {TUMBLE_ATT_RMS:g} rad (the vehicle "
-        "tumbles). Metres unless stated.\n"
+        f"diverged but the attitude error RMS over t ≥ {TUNED_WINDOW:g} s exceeds "
+        f"{TUMBLE_ATT_RMS:g} rad (the working runs stay below 0.1 rad): the vehicle tumbles. "
+        "Metres unless stated.\n"
     )
     for traj, title in (("spiral", "spiral (eq 80, 0 <= t < 200 s)"),
                         ("sine", "sine (eq 79, 0 <= t < 100 s)")):
