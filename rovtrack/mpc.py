@@ -19,6 +19,12 @@ The noise terms of eqs 60, 65-67 and 71-72 add ``2 sum_i Theta_i^T Q_y F n(k)`` 
 exactly a prediction ``Y + F n(k)`` with the *realised* noise held over the horizon, which
 no real controller knows (PAPER_NOTES 11). It is the option ``mpc.noise_in_cost``.
 The applied input is ``tau(k) = tau(k-1) + h_0`` (eq 74).
+
+Speed (benchmarks/README.md): for the vehicle's own model (``DiscreteModel``, ``K B = 0``) the
+QP data are built from 6x6 blocks and piqp solves over ``h_0..h_{N-2}`` only (``h_{N-1}``
+never reaches a predicted pose); the buffers grow like N^2 blocks, so this dense form is for
+short horizons: ``mpc.formulation: auto`` hands N >= ``AUTO_SPARSE_HORIZON`` to the sparse
+multistage QP of :mod:`rovtrack.mpc_sparse`.
 """
 
 from __future__ import annotations
