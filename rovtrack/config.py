@@ -265,20 +265,26 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return key.strip().split("."), value
 
 
+def set_dotted(data: dict[str, Any], keys: list[str], value: Any) -> None:
+    """Set ``data[k0][k1]...`` in place, creating sections; a new ``kind`` clears its section
+    (a new kind starts from its own defaults)."""
+    node = data
+    for k in keys[:-1]:
+        nxt = node.get(k)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            node[k] = nxt
+        node = nxt
+    if keys[-1] == "kind" and node.get("kind") != value:
+        node.clear()
+    node[keys[-1]] = copy.deepcopy(value)
+
+
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """``data`` with every ``dotted.key=value`` of ``overrides`` applied (a new dict)."""
     out = copy.deepcopy(data)
     for text in overrides:
-        keys, value = parse_override(text)
-        node = out
-        for k in keys[:-1]:
-            nxt = node.get(k)
-            if not isinstance(nxt, dict):
-                nxt = {}
-                node[k] = nxt
-            node = nxt
-        if keys[-1] == "kind" and node.get("kind") != value:
-            node.clear()  # a new kind starts from its own defaults
-        node[keys[-1]] = value
+        set_dotted(out, *parse_override(text))
     return out
 
 

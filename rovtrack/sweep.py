@@ -73,7 +73,7 @@ from rich.progress import (
 )
 
 from rovtrack import metrics
-from rovtrack.config import ConfigError, Scenario, format_errors, load_scenario
+from rovtrack.config import ConfigError, Scenario, format_errors, load_scenario, set_dotted
 from rovtrack.executors import ExecutorKind, default_workers, limit_threads, open_executor
 from rovtrack.log import atomic_path
 from rovtrack.provenance import code_version, run_key
@@ -177,21 +177,6 @@ def point_key(scenario: Scenario, code: str) -> str:
     return run_key(scenario.to_yaml(), code)[:16]
 
 
-def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
-    """Set ``key`` (dotted) in ``data`` in place, like ``--set`` (config.apply_overrides)."""
-    keys = key.split(".")
-    node = data
-    for k in keys[:-1]:
-        nxt = node.get(k)
-        if not isinstance(nxt, dict):
-            nxt = {}
-            node[k] = nxt
-        node = nxt
-    if keys[-1] == "kind" and node.get("kind") != value:
-        node.clear()  # a new kind starts from its own defaults
-    node[keys[-1]] = copy.deepcopy(value)
-
-
 def _owner(path: str, keys: Iterable[str]) -> str | None:
     """The override key a validation problem at ``path`` comes from (``path`` may hold a
     union tag, as in ``current.constant.velocity`` for the key ``current.velocity``)."""
@@ -229,7 +214,7 @@ def plan(
         overrides = list(fixed.items()) + list(params.items())
         overrides.sort(key=lambda kv: not kv[0].endswith(".kind"))  # stable: kinds first
         for k, v in overrides:
-            _set_dotted(data, k, v)
+            set_dotted(data, k.split("."), v)
         label = _label(params)
         try:
             scenario = Scenario.model_validate(data)
