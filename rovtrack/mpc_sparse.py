@@ -12,7 +12,8 @@ ordered stage by stage, ``w_i = [h_i (6), tau_i (6), x_{i+1} (12)]`` for ``i = 0
 so the KKT matrix is block-tridiagonal and piqp's ``sparse_multistage`` KKT solver (BLASFEO
 Riccati-like block factorisation) solves it in O(N) instead of the O(N^3) of the dense
 condensed QP. The solver is set up once; every step only the values of ``A``, ``B`` in the
-equality matrix (same sparsity pattern: the full 12x12 and 12x6 blocks), the right-hand side
+equality matrix (same sparsity pattern every step: the blocks ``I, G, A_v`` and ``B_v`` of the
+vehicle's model, or full 12x12 and 12x6 blocks for any other model), the right-hand side
 ``b`` and the linear cost change. The applied input is ``tau(k) = tau(k-1) + h_0`` (eq 74).
 """
 
@@ -59,7 +60,7 @@ class SparseMpc:
         xu = np.full((N, STAGE), np.inf)
         xl[:, :NU], xu[:, :NU] = lo, hi
         self.x_l, self.x_u = xl.ravel(), xu.ravel()
-        self._A_eq, self._pos, self._src = self._pattern(N)
+        self._structured: bool | None = None  # the pattern in use (set by the first build)
         self._vals = np.zeros(NX * NX + NX * NU)
         self._b = np.zeros(m)
         self._b2 = self._b.reshape(N, ROWS)
@@ -68,9 +69,13 @@ class SparseMpc:
         self._solver: piqp.SparseSolver | None = None
 
     @staticmethod
-    def _pattern(N: int) -> tuple[sp.csc_matrix, Index, Index]:
+    def _pattern(N: int, structured: bool) -> tuple[sp.csc_matrix, Index, Index]:
         """The equality matrix with placeholder values, and the map from the values of
-        ``v = [-A.ravel(), -B.ravel()]`` to its CSC data: ``data[pos] = v[src]``."""
+        ``v = [-A.ravel(), -B.ravel()]`` to its CSC data: ``data[pos] = v[src]``.
+
+        ``structured`` (a :class:`DiscreteModel`): only the entries that can be non-zero,
+        ``A = [[I, G], [0, A_v]]`` and ``B = [0; B_v]`` (eqs 24-25); else the full blocks.
+        """
         rows: list[Index] = []
         cols: list[Index] = []
         vals: list[Array] = []
@@ -78,6 +83,12 @@ class SparseMpc:
         eye6, eye12 = np.arange(NU), np.arange(NX)
         ai, aj = np.divmod(np.arange(NX * NX), NX)
         bi, bj = np.divmod(np.arange(NX * NU), NU)
+        a_on = np.ones(NX * NX, dtype=bool)
+        b_on = np.ones(NX * NU, dtype=bool)
+        if structured:
+            a_on = ((ai < 6) & (aj == ai)) | (aj >= 6)
+            b_on = bi >= 6
+        a_idx, b_idx = np.flatnonzero(a_on), np.flatnonzero(b_on)
 
         def add(r: Index, c: Index, v: float, s: Index | None = None) -> None:
             rows.append(np.asarray(r))
@@ -96,9 +107,9 @@ class SparseMpc:
             # x_{i+1} - B tau_i - A x_i = c
             rx = r0 + NU
             add(rx + eye12, x + eye12, 1.0)
-            add(rx + bi, tau + bj, 0.0, NX * NX + np.arange(NX * NU))
+            add(rx + bi[b_idx], tau + bj[b_idx], 0.0, NX * NX + b_idx)
             if i > 0:
-                add(rx + ai, c0 - STAGE + 2 * NU + aj, 0.0, np.arange(NX * NX))
+                add(rx + ai[a_idx], c0 - STAGE + 2 * NU + aj[a_idx], 0.0, a_idx)
         r, c = np.concatenate(rows), np.concatenate(cols)
         v, s = np.concatenate(vals), np.concatenate(src)
         order = np.arange(len(r), dtype=float)
@@ -117,6 +128,11 @@ class SparseMpc:
         y_offset: Array | None = None,
     ) -> tuple[sp.csc_matrix, Array, Array]:
         """Equality matrix, its right-hand side and the linear cost of this step."""
+        structured = bool(getattr(model, "structured", False))
+        if structured is not self._structured:  # first call, or another kind of model
+            self._A_eq, self._pos, self._src = self._pattern(self.N, structured)
+            self._structured = structured
+            self._solver = None
         A, B = model.A, model.B
         v = self._vals
         np.negative(A.ravel(), out=v[: NX * NX])

@@ -216,3 +216,21 @@ def test_horizon_one_structured_is_trivial(rng: np.random.Generator) -> None:
     res = CondensedMpc(_cfg(1, qy, qu)).solve(model, x0, d, tau_prev, y_ref)
     assert res.status == QP_SOLVED and res.iterations == 0
     np.testing.assert_array_equal(res.H, np.zeros((1, 6)))
+
+
+def test_sparse_pattern_follows_the_model_kind(rng: np.random.Generator) -> None:
+    """The vehicle's model uses its block pattern, any other model the full blocks; one
+    controller may see both (the pattern and the solver are then rebuilt)."""
+    N = 6
+    dm, x0, d = _real_model(rng)
+    lin = LinModel(dm.A.copy(), dm.B.copy(), dm.E.copy(), dm.e0.copy())
+    y_ref = x0[:6] + rng.normal(size=(N, 6))
+    tau_prev = rng.normal(scale=100, size=6)
+    mpc = SparseMpc(_cfg(N, np.ones(6), np.full(6, 1e-3), form=Formulation.sparse))
+    r_dm = mpc.solve(dm, x0, d, tau_prev, y_ref)
+    nnz_structured = mpc.build(dm, x0, d, tau_prev, y_ref)[0].nnz
+    r_lin = mpc.solve(lin, x0, d, tau_prev, y_ref)
+    nnz_full = mpc.build(lin, x0, d, tau_prev, y_ref)[0].nnz
+    assert nnz_structured < nnz_full
+    assert r_dm.status == r_lin.status == QP_SOLVED
+    np.testing.assert_allclose(r_lin.H, r_dm.H, rtol=1e-7, atol=1e-9 * np.abs(r_dm.H).max())
