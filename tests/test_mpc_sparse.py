@@ -222,11 +222,9 @@ def test_sparse_pattern_follows_the_model_kind(rng: np.random.Generator) -> None
     """The vehicle's model uses its block pattern, any other model the full blocks; one
     controller may see both (the pattern and the solver are then rebuilt)."""
     N = 6
-    dm, x0, d = _real_model(rng)
+    dm, x0, d, tau_prev, y_ref, qy, qu = _problem(rng, "real", N)
     lin = LinModel(dm.A.copy(), dm.B.copy(), dm.E.copy(), dm.e0.copy())
-    y_ref = x0[:6] + rng.normal(size=(N, 6))
-    tau_prev = rng.normal(scale=100, size=6)
-    mpc = SparseMpc(_cfg(N, np.ones(6), np.full(6, 1e-3), form=Formulation.sparse))
+    mpc = SparseMpc(_cfg(N, qy, qu, form=Formulation.sparse))
     r_dm = mpc.solve(dm, x0, d, tau_prev, y_ref)
     nnz_structured = mpc.build(dm, x0, d, tau_prev, y_ref)[0].nnz
     r_lin = mpc.solve(lin, x0, d, tau_prev, y_ref)
