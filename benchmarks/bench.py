@@ -99,7 +99,9 @@ def scenario(*sets: str) -> Scenario:
 def control_step(s: Scenario, repeats: int) -> dict[str, list[float]]:
     """Per-part wall times of the control step over ``repeats`` closed-loop runs of ``s``:
     the loop of ``simulate.run_loop`` with a timer around each part (the plant untimed)."""
-    parts: dict[str, list[float]] = {k: [] for k in ("eskf", "model", "build", "solve", "piqp")}
+    parts: dict[str, list[float]] = {
+        k: [] for k in ("eskf", "model", "build", "solve", "piqp", "piqp_calls")
+    }
     total: list[float] = []
     pc = time.perf_counter
     for _ in range(repeats):
@@ -128,7 +130,9 @@ def control_step(s: Scenario, repeats: int) -> dict[str, list[float]]:
             for name, a, b in (("model", t0, t1), ("build", t1, t2), ("solve", t2, t3),
                                ("eskf", t4, t5)):
                 parts[name].append(b - a)
-            parts["piqp"].append(res.solve_time)
+            # res.iterations == 0: the unconstrained minimiser was feasible, piqp not called
+            parts["piqp"].append(res.solve_time if res.iterations > 0 else 0.0)
+            parts["piqp_calls"].append(float(res.iterations > 0))
             total.append((t3 - t0) + (t5 - t4))
             x, tau_prev = x_next, tau
     parts["total"] = total
@@ -137,38 +141,54 @@ def control_step(s: Scenario, repeats: int) -> dict[str, list[float]]:
 
 def bench_control_step(rep: Report, repeats: int) -> dict[str, float]:
     print(f"\n[1] control step, N = 10, spiral_random_clean (400 steps x {repeats} runs)")
-    s = scenario("mpc.horizon=10", "mpc.formulation=condensed")
-    with threadpool_limits(1):
-        control_step(s, 1)  # warm-up
-    parts: dict[str, list[float]] = {}
-    parts_mt: dict[str, list[float]] = {}
-    for _ in range(repeats):  # interleaved, so that machine load hits both alike
+    out: dict[str, float] = {}
+    variants = (
+        ("control step N=10 (1 BLAS thread)", ()),
+        ("control step N=10, piqp at every step (mpc.unconstrained_first=false)",
+         ("mpc.unconstrained_first=false",)),
+        ("control step N=10, Q_u = 1e-6 I (bounds active on many steps)", ("mpc.Q_u=1e-6",)),
+    )
+    for i, (sec, extra) in enumerate(variants):
+        s = scenario("mpc.horizon=10", "mpc.formulation=condensed", *extra)
         with threadpool_limits(1):
-            for k, v in control_step(s, 1).items():
-                parts.setdefault(k, []).extend(v)
-        for k, v in control_step(s, 1).items():  # default BLAS threads
-            parts_mt.setdefault(k, []).extend(v)
-    tot = parts["total"]
-    med, q95 = statistics.median(tot), p95(tot)
-    sec = "control step N=10 (1 BLAS thread)"
-    rep.add(sec, "total: median", us(med), f"target 250 us: {med / T_STEP_MEDIAN:.2f}x",
-            check(med <= T_STEP_MEDIAN))
-    rep.add(sec, "total: p95", us(q95), f"target 400 us: {q95 / T_STEP_P95:.2f}x",
-            check(q95 <= T_STEP_P95))
-    labels = {"eskf": "ESKF update (eqs 29-32)", "model": "model A, B, E (eqs 24-26)",
-              "build": "QP build (P, q)", "solve": "QP solve (piqp + result)",
-              "piqp": "  of which piqp update + solve"}
-    for k, label in labels.items():
-        m = statistics.median(parts[k])
-        rep.add(sec, f"{label}: median / p95", f"{us(m)} / {us(p95(parts[k]))}",
-                f"{m / med:.0%} of the step")
-    share = sum(parts["piqp"]) / sum(tot)
-    rep.add(sec, "share of the step spent in piqp", f"{share:.0%}", "", "sum over all steps")
-    mt = statistics.median(parts_mt["total"])
-    nthreads = max((i.get("num_threads", 1) for i in threadpool_info()), default=1)
-    rep.add("control step N=10, default BLAS threads", f"total: median ({nthreads} threads)",
-            us(mt), f"{mt / med:.2f}x the 1-thread step", "slow-down with default threads")
-    return {"median": med, "p95": q95}
+            control_step(s, 1)  # warm-up
+        parts: dict[str, list[float]] = {}
+        parts_mt: dict[str, list[float]] = {}
+        for _ in range(repeats):  # interleaved, so that machine load hits both alike
+            with threadpool_limits(1):
+                for k, v in control_step(s, 1).items():
+                    parts.setdefault(k, []).extend(v)
+            if i == 0:
+                for k, v in control_step(s, 1).items():  # default BLAS threads
+                    parts_mt.setdefault(k, []).extend(v)
+        tot = parts["total"]
+        med, q95 = statistics.median(tot), p95(tot)
+        target = i == 0  # the targets apply to the default configuration
+        rep.add(sec, "total: median", us(med), f"target 250 us: {med / T_STEP_MEDIAN:.2f}x",
+                check(med <= T_STEP_MEDIAN) if target else "")
+        rep.add(sec, "total: p95", us(q95), f"target 400 us: {q95 / T_STEP_P95:.2f}x",
+                check(q95 <= T_STEP_P95) if target else "")
+        labels = {"eskf": "ESKF update (eqs 29-32)", "model": "model A, B, E (eqs 24-26)",
+                  "build": "QP build (P, q)", "solve": "QP solve (Cholesky check, piqp, result)"}
+        for k, label in labels.items():
+            m = statistics.median(parts[k])
+            rep.add(sec, f"{label}: median / p95", f"{us(m)} / {us(p95(parts[k]))}",
+                    f"{m / med:.0%} of the step")
+        calls = parts["piqp_calls"]
+        n_piqp = int(sum(calls))
+        piqp_t = [t for t, c in zip(parts["piqp"], calls, strict=True) if c]
+        note = (f"median {us(statistics.median(piqp_t))} per piqp call" if piqp_t else
+                "every step's unconstrained minimiser was inside the bounds")
+        rep.add(sec, "steps solved by piqp (bounds active)", f"{n_piqp} / {len(calls)}", "", note)
+        share = sum(parts["piqp"]) / sum(tot)
+        rep.add(sec, "share of the step spent in piqp", f"{share:.0%}", "", "sum over all steps")
+        if i == 0:
+            mt = statistics.median(parts_mt["total"])
+            nthreads = max((i.get("num_threads", 1) for i in threadpool_info()), default=1)
+            rep.add("control step N=10, default BLAS threads", f"total: median ({nthreads} threads)",
+                    us(mt), f"{mt / med:.2f}x the 1-thread step", "slow-down with default threads")
+            out = {"median": med, "p95": q95}
+    return out
 
 
 # --------------------------------------------------------------------------- 2. whole run
@@ -200,7 +220,10 @@ def bench_whole_run(rep: Report, repeats: int) -> None:
 
 # --------------------------------------------------------------------------- 3. horizons
 def mpc_step_times(form: Formulation, N: int, steps: int) -> tuple[list[float], list[float], Any]:
-    s = scenario(f"mpc.horizon={N}", f"mpc.formulation={form.value}", "sim.duration=%g" % (steps * 0.5))
+    # piqp at every step in both formulations (the unconstrained-first shortcut exists for the
+    # condensed form only): the comparison of the two QP formulations themselves
+    s = scenario(f"mpc.horizon={N}", f"mpc.formulation={form.value}", "sim.duration=%g" % (steps * 0.5),
+                 "mpc.unconstrained_first=false")
     log = run(s)
     loop = build(s)
     dm = loop.discrete
@@ -220,7 +243,7 @@ def mpc_step_times(form: Formulation, N: int, steps: int) -> tuple[list[float], 
 def bench_horizons(rep: Report, steps: int) -> dict[int, dict[str, float]]:
     print(f"\n[3] horizon scaling: MPC step (build + solve) on {steps} closed-loop states")
     out: dict[int, dict[str, float]] = {}
-    sec = "horizon scaling (MPC build + solve)"
+    sec = "horizon scaling (MPC build + solve, piqp at every step)"
     with threadpool_limits(1):
         for N in (10, 20, 30, 100):
             res = {}

@@ -14,8 +14,8 @@ Time-major datasets, ``n`` control steps (fewer if the run diverged)::
     current_body   (n, 6)    true body-frame current at t_k (eq 16) [m/s]
     ref            (n+1, 6)  desired pose at t_0..t_n [m, rad]
     qp_status      (n,)      0 solved, 1 iteration limit, 2 failed (fallback h = 0)
-    qp_iterations  (n,)      piqp iterations
-    qp_time        (n,)      piqp run time [s]
+    qp_iterations  (n,)      piqp iterations (0: the unconstrained minimiser was inside the bounds)
+    qp_time        (n,)      QP solve wall time: Cholesky check, then piqp update + solve [s]
     step_time      (n,)      controller wall time per step: model + QP + allocation + ESKF [s]
 
 Root attributes: ``config`` (resolved YAML), ``seed``, ``version``, ``versions`` (JSON),

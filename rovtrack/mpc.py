@@ -39,6 +39,7 @@ import piqp
 from numpy.lib.stride_tricks import as_strided
 from numpy.typing import NDArray
 from pydantic import BaseModel, Field, model_validator
+from scipy.linalg.lapack import dposv
 
 from rovtrack._types import STRICT, Array, Vec6, arr
 from rovtrack.discrete import DiscreteModel
@@ -81,6 +82,18 @@ class MpcConfig(BaseModel):
     max_iter: int = Field(default=100, ge=1, description="piqp iteration limit per solve")
     eps_abs: float = Field(default=1e-8, gt=0, description="piqp absolute tolerance")
     eps_rel: float = Field(default=1e-9, gt=0, description="piqp relative tolerance")
+    unconstrained_first: bool = Field(
+        default=True,
+        description="condensed QP: first solve P H = -q by Cholesky; if that minimiser is "
+        "inside the bounds it is the QP's optimum (KKT with zero multipliers) and piqp is not "
+        "called (qp_iterations 0); otherwise piqp solves the bounded QP",
+    )
+    check_duality_gap: bool = Field(
+        default=True,
+        description="piqp also stops on the duality gap (its default); off, it stops on the "
+        "primal and dual residuals alone: about half the iterations, but increments only "
+        "accurate to ~1e-5 relative (measured against the LQR solution)",
+    )
     formulation: Formulation = Field(
         default=Formulation.auto,
         description="QP form: condensed (dense, the increments only) | sparse (states as variables, "
@@ -158,6 +171,7 @@ def piqp_settings(settings: Any, cfg: MpcConfig) -> None:
     literal noisy scenarios) then fails QPs the default settings solve.
     """
     settings.max_iter, settings.eps_abs, settings.eps_rel = cfg.max_iter, cfg.eps_abs, cfg.eps_rel
+    settings.check_duality_gap = cfg.check_duality_gap
     settings.compute_timings = False
 
 
@@ -430,6 +444,18 @@ class CondensedMpc:
             q = q[:m]
         n = len(q)
         t0 = time.perf_counter()
+        if self.cfg.unconstrained_first:
+            # strictly convex QP: a feasible unconstrained minimiser satisfies the KKT
+            # conditions with zero multipliers, so it is the bounded QP's unique optimum
+            _, x, info = dposv(P, q, overwrite_a=False, overwrite_b=False)
+            lo, hi = self.H_min[:n], self.H_max[:n]
+            x = np.negative(x, out=x)
+            if info == 0 and (x >= lo).all() and (x <= hi).all():
+                H = np.empty((self.N, 6))
+                H[: n // 6] = x.reshape(-1, 6)
+                if tail is not None:
+                    H[n // 6] = tail
+                return MpcResult(H[0].copy(), H, QP_SOLVED, 0, time.perf_counter() - t0)
         try:
             solver = self._solvers.get(n)
             if solver is None:

@@ -345,7 +345,8 @@ def test_noise_in_cost_equals_shifted_reference(rng: np.random.Generator) -> Non
 # --- failure fallback ------------------------------------------------------------------------
 def test_iteration_limit_falls_back_to_zero(rng: np.random.Generator) -> None:
     model, x0, d, tau_prev, y_ref, qy, qu = _case(rng, "affine")
-    cfg = MpcConfig(horizon=len(y_ref), Q_y=list(qy), Q_u=list(qu), max_iter=1)
+    cfg = MpcConfig(horizon=len(y_ref), Q_y=list(qy), Q_u=list(qu), max_iter=1,
+                    unconstrained_first=False)
     res = CondensedMpc(cfg).solve(model, x0, d, tau_prev, y_ref)
     assert res.status == QP_MAX_ITER
     np.testing.assert_array_equal(res.h, 0)
@@ -407,3 +408,23 @@ def test_infinite_bounds_equal_lqr(kind: str, rng: np.random.Generator) -> None:
     res = _mpc(len(y_ref), qy, qu, h_max=[np.inf] * 6).solve(model, x0, d, tau_prev, y_ref)
     assert res.status == QP_SOLVED
     np.testing.assert_allclose(res.H, H_lqr, rtol=1e-6, atol=1e-7 * np.abs(H_lqr).max())
+
+
+# --- the unconstrained-first shortcut --------------------------------------------------------
+@pytest.mark.parametrize("h_max", [1e5, 1e-3])
+def test_unconstrained_first_equals_piqp(rng: np.random.Generator, h_max: float) -> None:
+    """Inactive bounds: the Cholesky minimiser is returned without piqp (0 iterations) and
+    equals piqp's solution; active bounds: piqp solves it, as without the shortcut."""
+    model, x0, d, tau_prev, y_ref, qy, qu = _case(rng, "affine")
+    kw = dict(horizon=len(y_ref), Q_y=list(qy), Q_u=list(qu), h_max=[h_max] * 6)
+    fast = CondensedMpc(MpcConfig(**kw)).solve(model, x0, d, tau_prev, y_ref)
+    ref = CondensedMpc(MpcConfig(**kw, unconstrained_first=False)).solve(
+        model, x0, d, tau_prev, y_ref)
+    assert fast.status == ref.status == QP_SOLVED
+    assert ref.iterations > 0
+    if h_max > 1:
+        assert fast.iterations == 0 and np.abs(fast.H).max() < h_max
+    else:
+        assert fast.iterations > 0 and np.isclose(np.abs(fast.H).max(), h_max)
+    scale = max(np.abs(ref.H).max(), 1e-12)
+    np.testing.assert_allclose(fast.H, ref.H, rtol=0, atol=1e-7 * scale)
