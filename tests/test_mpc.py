@@ -8,8 +8,6 @@ piqp.SparseSolver; KKT conditions from finite differences of the simulated cost.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import piqp
 import pytest
@@ -20,39 +18,10 @@ from rovtrack.kinematics import J, Rzyx
 from rovtrack.mpc import QP_MAX_ITER, QP_SOLVED, CondensedMpc, MpcConfig
 from rovtrack.plant import Integrator, Plant
 from rovtrack.vehicle import DynamicsForm, RovModel, RovParams
+from tests.linear_models import random_model, real_model
 
 K = np.hstack([np.eye(6), np.zeros((6, 6))])
 BIG = [1e5] * 6  # "no bound" for O(1) problems (piqp stalls with bounds at 1e9)
-
-
-@dataclass
-class LinModel:
-    """A stand-in for DiscreteModel with arbitrary matrices (same attributes as used)."""
-
-    A: np.ndarray
-    B: np.ndarray
-    E: np.ndarray
-    e0: np.ndarray
-
-    def affine(self, d: np.ndarray) -> np.ndarray:
-        return self.E @ d + self.e0
-
-
-def _random_model(rng: np.random.Generator, affine: bool) -> LinModel:
-    A = np.eye(12) + 0.1 * rng.normal(size=(12, 12))
-    A *= 1.0 / max(1.0, np.max(np.abs(np.linalg.eigvals(A))))
-    B = rng.normal(size=(12, 6))
-    E = rng.normal(size=(12, 6)) if affine else np.zeros((12, 6))
-    e0 = rng.normal(size=12) if affine else np.zeros(12)
-    return LinModel(A, B, E, e0)
-
-
-def _real_model(rng: np.random.Generator) -> tuple[DiscreteModel, np.ndarray, np.ndarray]:
-    dm = DiscreteModel(RovModel(RovParams(), restoring=True), 0.5)
-    x = np.r_[rng.normal(size=3), 0.1, -0.2, 0.4, rng.normal(scale=0.3, size=6)]
-    d = np.r_[rng.normal(scale=0.3, size=3), 0, 0, 0]
-    dm.update(x, d)
-    return dm, x, d
 
 
 def _simulate(model, x0, d, tau_prev, H):
@@ -144,13 +113,13 @@ def _sparse_qp(model, x0, d, tau_prev, y_ref, qy, qu, lo, hi):
 
 def _case(rng: np.random.Generator, kind: str):
     if kind == "real":
-        model, x0, d = _real_model(rng)
+        model, x0, d = real_model(rng)
         qy = np.array([1e4, 1e4, 1e4, 1e3, 1e3, 1e3])
         qu = np.array([1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3])
         tau_prev = rng.normal(scale=200, size=6)
         y_ref = x0[:6] + rng.normal(scale=0.5, size=(10, 6))
     else:
-        model = _random_model(rng, affine=kind == "affine")
+        model = random_model(rng, affine=kind == "affine")
         x0 = rng.normal(size=12)
         d = rng.normal(size=6) if kind == "affine" else np.zeros(6)
         qy = rng.uniform(0.5, 2.0, 6)
@@ -207,7 +176,7 @@ def test_qp_objective_equals_simulated_cost(kind: str, rng: np.random.Generator)
 
 
 def test_structure_of_theta(rng: np.random.Generator) -> None:
-    model = _random_model(rng, affine=False)
+    model = random_model(rng, affine=False)
     N = 5
     mpc = _mpc(N, np.ones(6), np.ones(6))
     mpc.build(model, np.zeros(12), np.zeros(6), np.zeros(6), np.zeros((N, 6)))
@@ -243,7 +212,7 @@ def test_unconstrained_equals_finite_horizon_lqr(kind: str, rng: np.random.Gener
 
 def test_affine_free_lqr_without_constant_state(rng: np.random.Generator) -> None:
     """d = 0, e0 = 0, y_ref = 0, tau_prev = 0: plain LQR on [x; tau] without the constant."""
-    model = _random_model(rng, affine=False)
+    model = random_model(rng, affine=False)
     N, qy, qu = 6, np.ones(6), np.full(6, 0.5)
     x0 = rng.normal(size=12)
     Aa = np.block([[model.A, model.B], [np.zeros((6, 12)), np.eye(6)]])

@@ -3,7 +3,6 @@ condensed build against the generic one: the same QP, so the same increments."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,6 @@ import pytest
 from pydantic import ValidationError
 
 from rovtrack.config import load_scenario
-from rovtrack.discrete import DiscreteModel
 from rovtrack.mpc import (
     AUTO_SPARSE_HORIZON,
     QP_SOLVED,
@@ -22,37 +20,10 @@ from rovtrack.mpc import (
 )
 from rovtrack.mpc_sparse import SparseMpc
 from rovtrack.simulate import run
-from rovtrack.vehicle import RovModel, RovParams
+from tests.linear_models import LinModel, random_model, real_model
 
 BIG = [1e9] * 6
 SPIRAL_CLEAN = Path(__file__).resolve().parents[1] / "configs" / "spiral_random_clean.yaml"
-
-
-@dataclass
-class LinModel:
-    """Arbitrary (unstructured) A, B, E, e0 with DiscreteModel's interface."""
-
-    A: np.ndarray
-    B: np.ndarray
-    E: np.ndarray
-    e0: np.ndarray
-
-    def affine(self, d: np.ndarray) -> np.ndarray:
-        return self.E @ d + self.e0
-
-
-def _random_model(rng: np.random.Generator) -> LinModel:
-    A = np.eye(12) + 0.1 * rng.normal(size=(12, 12))
-    A *= 1.0 / max(1.0, np.max(np.abs(np.linalg.eigvals(A))))
-    return LinModel(A, rng.normal(size=(12, 6)), rng.normal(size=(12, 6)), rng.normal(size=12))
-
-
-def _real_model(rng: np.random.Generator, restoring: bool = True):
-    dm = DiscreteModel(RovModel(RovParams(), restoring=restoring), 0.5)
-    x = np.r_[rng.normal(size=3), 0.1, -0.2, 0.4, rng.normal(scale=0.3, size=6)]
-    d = np.r_[rng.normal(scale=0.3, size=3), 0, 0, 0]
-    dm.update(x, d)
-    return dm, x, d
 
 
 def _cfg(N, qy, qu, h_max=BIG, h_min=None, form=Formulation.condensed) -> MpcConfig:
@@ -63,14 +34,14 @@ def _cfg(N, qy, qu, h_max=BIG, h_min=None, form=Formulation.condensed) -> MpcCon
 
 def _problem(rng: np.random.Generator, kind: str, N: int):
     if kind == "random":
-        model = _random_model(rng)
+        model = random_model(rng)
         x0 = rng.normal(size=12)
         d = rng.normal(size=6)
         tau_prev = rng.normal(size=6)
         y_ref = rng.normal(size=(N, 6))
         qy, qu = rng.uniform(0.5, 2.0, 6), rng.uniform(0.1, 1.0, 6)
     else:
-        model, x0, d = _real_model(rng)
+        model, x0, d = real_model(rng)
         tau_prev = rng.normal(scale=200, size=6)
         y_ref = x0[:6] + rng.normal(scale=0.5, size=(N, 6))
         qy = np.array([1e4, 1e4, 1e4, 1e3, 1e3, 1e3])
@@ -129,7 +100,7 @@ def test_sparse_solver_updated_in_place_equals_fresh(rng: np.random.Generator) -
                form=Formulation.sparse)
     warm = SparseMpc(cfg)
     for _ in range(4):
-        model, x0, d = _real_model(rng)
+        model, x0, d = real_model(rng)
         y_ref = x0[:6] + rng.normal(scale=2.0, size=(N, 6))
         tau_prev = rng.normal(scale=100, size=6)
         r_warm = warm.solve(model, x0, d, tau_prev, y_ref)
@@ -142,7 +113,7 @@ def test_sparse_solver_updated_in_place_equals_fresh(rng: np.random.Generator) -
 @pytest.mark.parametrize("N", [1, 2, 10, 31])
 def test_structured_build_equals_generic(restoring: bool, N: int, rng: np.random.Generator) -> None:
     """The 6x6-block build of a DiscreteModel = the generic build on the same matrices."""
-    dm, x0, d = _real_model(rng, restoring)
+    dm, x0, d = real_model(rng, restoring)
     lin = LinModel(dm.A.copy(), dm.B.copy(), dm.E.copy(), dm.e0.copy())
     qy, qu = rng.uniform(0.5, 2.0, 6), rng.uniform(0.1, 1.0, 6)
     tau_prev = rng.normal(scale=100, size=6)
