@@ -100,7 +100,7 @@ def run(scenario: Scenario, progress: Callable[[int], None] | None = None) -> Si
 
 def run_loop(loop: ClosedLoop, progress: Callable[[int], None] | None = None) -> SimLog:
     s = loop.scenario
-    n, dt, N = s.sim.n_steps, s.sim.dt, s.mpc.horizon
+    n, dt = s.sim.n_steps, s.sim.dt
     log = SimLog.allocate(n)
     log.config, log.name, log.seed, log.dt, log.n_steps_planned = s.to_yaml(), s.name, s.seed, dt, n
     log.version, log.versions, log.git_commit = __version__, versions(), git_commit()
@@ -108,71 +108,84 @@ def run_loop(loop: ClosedLoop, progress: Callable[[int], None] | None = None) ->
     log.x[0] = x
     log.ref[: n + 1] = loop.ref[: n + 1]
     tau_prev = np.zeros(6)
-    est, model, mpc = loop.estimator, loop.discrete, loop.mpc
-    F = loop.sensor.F
-    limit = s.sim.divergence_error
     n_done = n
     with np.errstate(all="ignore"):
         for k in range(n):
-            t0 = time.perf_counter()
-            y = loop.sensor.measure(x, loop.noise[k])
-            xh, dh = est.x_hat, est.d_hat
-            log.x_hat[k], log.d_hat[k] = xh, dh
-            reason = ""
             try:
-                model.update(xh, dh)
-            except KinematicSingularityError:
-                reason = "estimated pitch at the +-90 deg singularity"
-            if reason:
-                res = None
-                h = np.zeros(6)
-            else:
-                offset = F * loop.noise[k] if mpc.noise_in_cost else None
-                res = mpc.solve(model, xh, dh, tau_prev, loop.ref[k + 1 : k + 1 + N], offset)
-                h = res.h
-            tau = tau_prev + h
-            F_p = loop.allocator.allocate(tau)
-            t1 = time.perf_counter()
-            log.t[k] = k * dt
-            log.y[k], log.h[k], log.tau[k], log.thrust[k] = y, h, tau, F_p
-            log.current[k] = loop.current[k]
-            log.current_body[k] = loop.model.nu_c_body(x[:6], loop.current[k])
-            if res is not None:
-                log.qp_status[k], log.qp_iterations[k], log.qp_time[k] = (
-                    res.status, res.iterations, res.solve_time,
-                )
-            else:
-                log.qp_status[k] = 2
-            if reason:
-                log.step_time[k] = t1 - t0
-                n_done = k + 1
-                _diverge(log, (k + 1) * dt, reason)
-                break
-            try:
-                x_next = loop.plant.step(x, loop.allocator.generalised_force(F_p), loop.current[k])
-            except KinematicSingularityError:
-                x_next = np.full(12, np.nan)
-                reason = "pitch reached the +-90 deg kinematic singularity"
-            log.x[k + 1] = x_next
-            t2 = time.perf_counter()
-            if not reason:
-                k_next = min(k + 1, n - 1)
-                d_next = loop.model.nu_c_body(x_next[:6], loop.current[k_next])
-                est.update(y, tau, model, x_next, d_next)
-            t3 = time.perf_counter()
-            log.step_time[k] = (t1 - t0) + (t3 - t2)
-            if progress is not None:
-                progress(k + 1)
-            if not reason:
-                reason = _check(x_next, est, loop.ref[k + 1], limit)
+                reason = _step(loop, log, k, x, tau_prev, progress)
+            except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
+                # an unforeseen numerical failure ends the run as diverged; the log is kept
+                reason = f"numerical failure: {type(exc).__name__}: {exc}"
             if reason:
                 n_done = k + 1
                 _diverge(log, (k + 1) * dt, reason)
                 break
-            x, tau_prev = x_next, tau
+            x, tau_prev = log.x[k + 1], log.tau[k]
     if n_done < n:
         log.truncate(n_done)
     return log
+
+
+def _step(
+    loop: ClosedLoop, log: SimLog, k: int, x: Array, tau_prev: Array,
+    progress: Callable[[int], None] | None,
+) -> str:
+    """Control step k: measure, solve, allocate, integrate, estimate; logs row k and state
+    k + 1. Returns the reason the run ends here, or ``""``."""
+    s = loop.scenario
+    dt, N = s.sim.dt, s.mpc.horizon
+    est, model, mpc = loop.estimator, loop.discrete, loop.mpc
+    F = loop.sensor.F
+    t0 = time.perf_counter()
+    y = loop.sensor.measure(x, loop.noise[k])
+    xh, dh = est.x_hat, est.d_hat
+    log.x_hat[k], log.d_hat[k] = xh, dh
+    reason = ""
+    try:
+        model.update(xh, dh)
+    except KinematicSingularityError:
+        reason = "estimated pitch at the +-90 deg singularity"
+    if reason:
+        res = None
+        h = np.zeros(6)
+    else:
+        offset = F * loop.noise[k] if mpc.noise_in_cost else None
+        res = mpc.solve(model, xh, dh, tau_prev, loop.ref[k + 1 : k + 1 + N], offset)
+        h = res.h
+    tau = tau_prev + h
+    F_p = loop.allocator.allocate(tau)
+    t1 = time.perf_counter()
+    log.t[k] = k * dt
+    log.y[k], log.h[k], log.tau[k], log.thrust[k] = y, h, tau, F_p
+    log.current[k] = loop.current[k]
+    log.current_body[k] = loop.model.nu_c_body(x[:6], loop.current[k])
+    if res is not None:
+        log.qp_status[k], log.qp_iterations[k], log.qp_time[k] = (
+            res.status, res.iterations, res.solve_time,
+        )
+    else:
+        log.qp_status[k] = 2
+    if reason:
+        log.step_time[k] = t1 - t0
+        return reason
+    try:
+        x_next = loop.plant.step(x, loop.allocator.generalised_force(F_p), loop.current[k])
+    except KinematicSingularityError:
+        x_next = np.full(12, np.nan)
+        reason = "pitch reached the +-90 deg kinematic singularity"
+    log.x[k + 1] = x_next
+    t2 = time.perf_counter()
+    if not reason:
+        k_next = min(k + 1, len(loop.current) - 1)
+        d_next = loop.model.nu_c_body(x_next[:6], loop.current[k_next])
+        est.update(y, tau, model, x_next, d_next)
+    t3 = time.perf_counter()
+    log.step_time[k] = (t1 - t0) + (t3 - t2)
+    if progress is not None:
+        progress(k + 1)
+    if not reason:
+        reason = _check(x_next, est, loop.ref[k + 1], s.sim.divergence_error)
+    return reason
 
 
 def _check(x: Array, est: Estimator, ref: Array, limit: float) -> str:

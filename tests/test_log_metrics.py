@@ -297,3 +297,33 @@ def test_pitch_singularity_diverges(tmp_path: Path) -> None:
     assert log.diverged and "singularity" in log.diverged_reason
     assert log.n == 1 and log.qp_status[0] != 0
     assert pd.read_csv(out / "metrics.csv")["diverged"][0] == 1
+
+
+def test_unforeseen_numerical_failure_is_recorded_not_raised(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An exception inside a step (here the QP solve raising at step 3) ends the run as
+    diverged with the reason logged; the log up to that step and the metrics are written."""
+    from rovtrack.config import load_scenario
+    from rovtrack.mpc import CondensedMpc
+    from rovtrack.runner import run_to_dir
+
+    calls = {"n": 0}
+    real_solve = CondensedMpc.solve
+
+    def failing_solve(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise np.linalg.LinAlgError("injected failure")
+        return real_solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(CondensedMpc, "solve", failing_solve)
+    s = load_scenario(CONFIGS / "spiral_random_clean.yaml", ["sim.duration=5"])
+    out = run_to_dir(s, tmp_path / "run")
+    log = read_h5(out.log_path)  # type: ignore[arg-type]
+    assert log.diverged and "LinAlgError: injected failure" in log.diverged_reason
+    assert log.n == 4 and log.x.shape == (5, 12)
+    assert log.diverged_time == pytest.approx(2.0)
+    assert np.isfinite(log.x[:4]).all() and np.isfinite(log.tau[:3]).all()
+    row = pd.read_csv(tmp_path / "run" / "metrics.csv").iloc[0]
+    assert row["diverged"] == 1 and row["n_steps"] == 4
