@@ -903,10 +903,24 @@ def _choices(runs: dict[str, Run], paper_md: str) -> str:
     ]
     table = markdown_table(["choice", "config field", "value in these runs", "PAPER_NOTES"], rows)
     return (
-        f"Every choice, why it was taken and how to change it: [docs/paper.md]({paper_md}). "
-        "The ones that shape these numbers, with the values the runs used (read from the "
-        "resolved configuration stored in each `log.h5`):\n\n" + table
+        f"Every choice, why it was taken and how to change it: [docs/paper.md]({paper_md}), "
+        "reproduced in full below. The ones that shape these numbers, with the values the runs "
+        "used (read from the resolved configuration stored in each `log.h5`):\n\n" + table
+        + "\n\n" + _all_decisions()
     )
+
+
+def _all_decisions() -> str:
+    """Every decision of docs/paper.md (its sections from "Model" on, headings demoted)."""
+    path = Path(__file__).resolve().parents[1] / "docs" / "paper.md"
+    try:
+        text = path.read_text()
+    except OSError:
+        return "(docs/paper.md is not beside this installation: see the source repository)"
+    start = text.find("\n## ")
+    body = text[start + 1:] if start >= 0 else text
+    body = "\n".join("###" + line[2:] if line.startswith("## ") else line for line in body.splitlines())
+    return "### Every decision, from docs/paper.md\n\n" + body.strip()
 
 
 def _outputs(out: Path) -> list[Path]:

@@ -71,6 +71,10 @@ def test_every_output_is_written(built: report.ReportResult) -> None:
         assert f"({spec.stem}.png)" in md
     assert "docs/paper.md" in md and "Interpretation choices" in md
     assert "rms_axis_mean" in md and "err_rms" in md
+    # every point of PAPER_NOTES (1-20) is listed with its decision
+    assert "Every decision, from docs/paper.md" in md
+    for point in range(1, 21):
+        assert f"\n| {point} | " in md, point
 
 
 def test_pngs_are_readable_sized_and_not_blank(built: report.ReportResult) -> None:
