@@ -25,9 +25,11 @@ Root attributes: ``config`` (resolved YAML), ``seed``, ``version``, ``versions``
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -99,38 +101,38 @@ class SimLog:
             setattr(self, name, a[: n + 1] if name in ("x", "ref") else a[:n])
 
 
-def atomic_path(path: Path) -> tuple[int, Path]:
-    """A temporary file beside ``path`` (same file system, so ``os.replace`` is atomic)."""
+@contextlib.contextmanager
+def atomic_write(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success it is renamed onto ``path``
+    (``os.replace``, atomic on one file system), on any error it is removed, so ``path`` is
+    either the old file or the whole new one, never a partial write."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    return fd, Path(tmp)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_h5(log: SimLog, path: str | Path) -> Path:
     """Write ``log`` to ``path`` atomically (temporary file, then rename)."""
     path = Path(path)
-    fd, tmp = atomic_path(path)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as f:
-            for name in _DATASETS:
-                f.create_dataset(name, data=getattr(log, name))
-            f.attrs["schema_version"] = SCHEMA_VERSION
-            f.attrs["config"] = log.config
-            f.attrs["name"] = log.name
-            f.attrs["seed"] = log.seed
-            f.attrs["dt"] = log.dt
-            f.attrs["n_steps_planned"] = log.n_steps_planned
-            f.attrs["diverged"] = log.diverged
-            f.attrs["diverged_time"] = log.diverged_time
-            f.attrs["diverged_reason"] = log.diverged_reason
-            f.attrs["version"] = log.version
-            f.attrs["versions"] = json.dumps(log.versions)
-            f.attrs["git_commit"] = log.git_commit
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    attrs = {
+        "schema_version": SCHEMA_VERSION, "config": log.config, "name": log.name,
+        "seed": log.seed, "dt": log.dt, "n_steps_planned": log.n_steps_planned,
+        "diverged": log.diverged, "diverged_time": log.diverged_time,
+        "diverged_reason": log.diverged_reason, "version": log.version,
+        "versions": json.dumps(log.versions), "git_commit": log.git_commit,
+    }
+    with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
+        for name in _DATASETS:
+            f.create_dataset(name, data=getattr(log, name))
+        f.attrs.update(attrs)
     return path
 
 

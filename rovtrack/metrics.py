@@ -22,7 +22,6 @@ Columns (units m, rad, N, s):
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from rovtrack.kinematics import wrap_angle
-from rovtrack.log import SimLog, atomic_path
+from rovtrack.log import SimLog, atomic_write
 
 COLUMNS = (
     "name", "seed", "t_start", "err_mean", "err_rms", "err_max", "rms_x", "rms_y", "rms_z",
@@ -99,12 +98,6 @@ def to_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
 def write_csv(df: pd.DataFrame, path: str | Path) -> Path:
     """Write ``df`` to ``path`` atomically."""
     path = Path(path)
-    fd, tmp = atomic_path(path)
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            df.to_csv(f, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_write(path) as tmp:
+        df.to_csv(tmp, index=False)
     return path

@@ -47,8 +47,9 @@ import yaml  # noqa: E402
 
 from rovtrack import feasibility  # noqa: E402
 from rovtrack.config import ConfigError, Scenario, scenario_from_dict  # noqa: E402
-from rovtrack.log import SimLog, read_h5  # noqa: E402
+from rovtrack.log import SimLog, atomic_write, read_h5  # noqa: E402
 from rovtrack.metrics import compute as compute_metrics  # noqa: E402
+from rovtrack.metrics import write_csv  # noqa: E402
 from rovtrack.reproduce import CURRENTS, HONEST_SUFFIX, PAPER_SCENARIOS, TUNED_PREFIX  # noqa: E402
 
 #: one feasibility case: (trajectory, current label, current [m/s] or None, result)
@@ -563,7 +564,8 @@ def _fig_feasibility(cases: list[Case]) -> Any:
 def _save(fig: Any, out: Path, stem: str, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
     paths = [out / f"{stem}.{ext}" for ext in formats]
     for p in paths:
-        fig.savefig(p)
+        with atomic_write(p) as tmp:
+            fig.savefig(tmp, format=p.suffix[1:])
     plt.close(fig)
     return paths
 
@@ -787,7 +789,8 @@ class ReportResult:
 
 
 def _write_text(path: Path, text: str, res: ReportResult) -> None:
-    path.write_text(text)
+    with atomic_write(path) as tmp:
+        tmp.write_text(text)
     res.written.append(path)
 
 
@@ -1010,21 +1013,21 @@ def build(
     for traj, stem in (("spiral", "table2_spiral"), ("sine", "table_sine")):
         df = comparison_table(runs, traj)
         tables[traj] = df
-        df.to_csv(out / f"{stem}.csv", index=False)
+        write_csv(df, out / f"{stem}.csv")
         res.written.append(out / f"{stem}.csv")
         md_tables[traj] = comparison_markdown(df)
         _write_text(out / f"{stem}.md", md_tables[traj] + "\n", res)
     tuned_md: dict[str, str] = {}
     for traj, stem in TUNED_TABLES.items():
         tdf = tuned_table(tuned, runs, traj)
-        tdf.to_csv(out / f"{stem}.csv", index=False)
+        write_csv(tdf, out / f"{stem}.csv")
         res.written.append(out / f"{stem}.csv")
         tuned_md[traj] = tuned_markdown(tdf)
         _write_text(out / f"{stem}.md", f"{TUNED_TITLE}: {traj}\n\n{tuned_md[traj]}\n", res)
     feas_md = ""
     if cases:
         fdf = feasibility_frame(cases)
-        fdf.to_csv(out / "feasibility.csv", index=False)
+        write_csv(fdf, out / "feasibility.csv")
         res.written.append(out / "feasibility.csv")
         feas_md = feasibility_markdown(fdf)
         _write_text(out / "feasibility.md", feas_md + "\n", res)

@@ -36,7 +36,7 @@ from pathlib import Path
 from rovtrack import __version__
 from rovtrack.config import ConfigError, load_scenario
 from rovtrack.executors import limit_threads
-from rovtrack.log import atomic_path
+from rovtrack.log import atomic_write
 from rovtrack.provenance import code_version, run_key
 
 TRAJECTORIES = ("sine", "spiral")
@@ -106,14 +106,8 @@ def is_up_to_date(out_dir: Path, key: str) -> bool:
 
 
 def _write_run_file(out_dir: Path, record: dict[str, object]) -> None:
-    fd, tmp = atomic_path(out_dir / RUN_FILE)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(record, f, indent=2)
-        os.replace(tmp, out_dir / RUN_FILE)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_write(out_dir / RUN_FILE) as tmp:
+        tmp.write_text(json.dumps(record, indent=2))
 
 
 def _run_job(job: Job, out_dir: Path, key: str) -> JobResult:

@@ -75,7 +75,7 @@ from rich.progress import (
 from rovtrack import metrics
 from rovtrack.config import ConfigError, Scenario, format_errors, load_scenario, set_dotted
 from rovtrack.executors import ExecutorKind, default_workers, limit_threads, open_executor
-from rovtrack.log import atomic_path
+from rovtrack.log import atomic_write
 from rovtrack.provenance import code_version, run_key
 
 MAIN_METRIC = "err_mean"
@@ -362,14 +362,8 @@ def run_point(task: PointTask) -> dict[str, Any]:
 
 
 def _write_json(obj: Any, path: Path) -> None:
-    fd, tmp = atomic_path(path)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=1)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_write(path) as tmp:
+        tmp.write_text(json.dumps(obj, indent=1))
 
 
 def _read_record(path: Path) -> dict[str, Any] | None:
@@ -557,10 +551,8 @@ def _assemble(sweep: SweepPlan, out: Path, result: SweepResult) -> None:
     except ImportError:
         pass
     else:
-        fd, tmp = atomic_path(out / "metrics.parquet")
-        os.close(fd)
-        table.to_parquet(tmp, index=False)
-        os.replace(tmp, out / "metrics.parquet")
+        with atomic_write(out / "metrics.parquet") as tmp:
+            table.to_parquet(tmp, index=False)
         files["parquet"] = out / "metrics.parquet"
     files["figure"] = plot_metric(table, summary, sweep.params, out / f"{MAIN_METRIC}.png")
 
