@@ -28,6 +28,10 @@ from rovtrack.sensors import NoiseConfig
 from rovtrack.trajectories import TrajectoryConfig
 from rovtrack.vehicle import DynamicsForm, RovParams
 
+# libyaml's C dumper/loader when PyYAML was built with it: the same YAML, several times faster
+_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 
 class SimConfig(BaseModel):
     model_config = STRICT
@@ -108,7 +112,7 @@ class Scenario(BaseModel):
 
     def to_yaml(self) -> str:
         """The resolved configuration (every default filled in) as YAML."""
-        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+        return yaml.dump(self.model_dump(mode="json"), Dumper=_Dumper, sort_keys=False)
 
 
 class ConfigError(ValueError):
@@ -232,7 +236,7 @@ def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(src, [f"cannot read file: {exc.strerror or exc}"]) from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         raise ConfigError(src, [f"not valid YAML: {exc}"]) from None
     if data is None:
