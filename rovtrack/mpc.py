@@ -71,7 +71,8 @@ class MpcConfig(BaseModel):
     Q_u: Vec6 = Field(default=[1.0] * 6, description="diagonal of Q_u on increments [1/N^2, 1/(N m)^2]")
     h_max: Vec6 = Field(
         default=[300.0, 300.0, 300.0, 150.0, 150.0, 150.0],
-        description="upper bound on the increment h per step [N, N m] (eq 51)",
+        description="upper bound on the increment h per step [N, N m] (eq 51); .inf for none "
+        "(piqp may stall on huge finite bounds such as 1e9)",
     )
     h_min: Vec6 | None = Field(default=None, description="lower bound on h [N, N m]; -h_max if absent")
     noise_in_cost: bool = Field(
