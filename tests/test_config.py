@@ -381,3 +381,11 @@ def test_config_reference_describes_every_field() -> None:
     text = config_reference()
     for key in ("`sim.dt`", "`mpc.horizon`", "`noise.F`", "`metrics.t_start`"):
         assert key in text
+
+
+def test_readme_config_reference_is_current() -> None:
+    """README's config reference is the generated one (regenerate: python -m rovtrack.config)."""
+    from rovtrack.config import config_reference
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert config_reference() in readme
