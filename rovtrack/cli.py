@@ -103,11 +103,11 @@ def run_cmd(
             task = bar.add_task(scenario.name, total=n)
             result = run_to_dir(scenario, out_dir, progress=lambda k: bar.update(task, completed=k))
     if not quiet:
-        _summary(result.metrics, result.log.qp_status)
+        _summary(result.metrics, result.log.qp_status, result.log.diverged_reason)
         console.print(f"wrote {result.log_path} and {result.metrics_path}")
 
 
-def _summary(m: dict[str, object], qp_status: np.ndarray) -> None:
+def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> None:
     t = Table(title=f"{m['name']} (metrics for t >= {m['t_start']} s)")
     t.add_column("metric")
     t.add_column("value", justify="right")
@@ -123,7 +123,7 @@ def _summary(m: dict[str, object], qp_status: np.ndarray) -> None:
     t.add_row("QP solved / max-iter / failed", f"{counts[0]} / {counts[1]} / {counts[2]}")
     f("step_time_median", 1e6, "us")
     f("step_time_p95", 1e6, "us")
-    div = "no" if not m["diverged"] else f"yes, at t = {m['diverged_time']} s"
+    div = "no" if not m["diverged"] else f"yes, at t = {m['diverged_time']} s: {reason}"
     t.add_row("diverged", div)
     console.print(t)
 
