@@ -570,6 +570,44 @@ def _save(fig: Any, out: Path, stem: str, formats: tuple[str, ...] = ("png", "pd
     return paths
 
 
+#: the diagnostic figure of the literal ESKF in the noisy runs (report section "Diverged runs")
+ESKF_FIGURE = "fig_eskf_literal"
+
+
+def _fig_eskf_literal(runs: dict[str, Run]) -> tuple[Any, int]:
+    """What the literal ESKF estimates before the noisy runs diverge: the body-frame current
+    estimate against the true one, and the position estimation error (spiral, honest runs)."""
+    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.2), squeeze=False)
+    n_curves = 0
+    for i, cur in enumerate(CURRENTS):
+        name = f"spiral_{cur}{HONEST_SUFFIX}"
+        run = runs.get(name)
+        if run is None or run.log is None or run.log.n == 0:
+            continue
+        log = run.log
+        t = log.t
+        d_est = np.linalg.norm(log.d_hat[:, :3], axis=1)
+        d_true = np.linalg.norm(log.current_body[:, :3], axis=1)
+        e_pos = np.linalg.norm(log.x_hat[:, :3] - log.x[: log.n, :3], axis=1)
+        lab = CURRENT_LABEL[cur]
+        axes[0, 0].plot(t, d_est, color=f"C{i}", lw=1.0, label=f"estimate, {lab}")
+        axes[0, 0].plot(t, d_true, color=f"C{i}", lw=0.8, ls=":", label=f"true, {lab}")
+        axes[0, 1].plot(t, e_pos, color=f"C{i}", lw=1.0, label=lab)
+        n_curves += 1
+    axes[0, 0].set_title("current estimate $|\\hat d_{1:3}|$ vs true $|\\nu_c|$")
+    axes[0, 0].set_ylabel("current [m/s]")
+    axes[0, 1].set_title("position estimation error $|\\hat p - p|$")
+    axes[0, 1].set_ylabel("error [m]")
+    for ax in axes.flat:
+        ax.set_xlabel("time t [s]")
+        ax.set_yscale("log")
+    fig.suptitle("Literal ESKF (section 4 constants) in the noisy spiral runs (honest "
+                 "controller), up to the divergence", fontsize=9)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    _legend_below(fig, axes.flat[:1], ncol=3)
+    return fig, n_curves
+
+
 # --------------------------------------------------------------------------------------
 # tuned scenarios (NOT the paper's settings: configs/tuned/, docs/tuned.md)
 # --------------------------------------------------------------------------------------
@@ -928,7 +966,7 @@ def _all_decisions() -> str:
 
 def _outputs(out: Path) -> list[Path]:
     """Every file name :func:`build` may write (and so may replace) in ``out``."""
-    stems = [spec.stem for spec in FIGURES] + ["fig_feasibility"]
+    stems = [spec.stem for spec in FIGURES] + ["fig_feasibility", ESKF_FIGURE]
     names = [f"{st}.{ext}" for st in stems for ext in ("png", "pdf")]
     names += [f"{st}.{ext}" for st in TUNED_FIGURES.values() for ext in ("png", "pdf")]
     names += [f"{t}.{ext}" for t in ("table2_spiral", "table_sine", "feasibility",
@@ -993,6 +1031,15 @@ def build(
         cases = feasibility_cases(runs, configs)
         if cases:
             res.written += _save(_fig_feasibility(cases), out, "fig_feasibility", formats)
+        try:
+            fig, n_curves = _fig_eskf_literal(runs)
+            if n_curves:
+                res.written += _save(fig, out, ESKF_FIGURE, formats)
+            else:
+                plt.close(fig)
+        except Exception as exc:  # a diagnostic figure must not stop the report
+            plt.close("all")
+            res.problems.append(f"ESKF figure: not drawn ({type(exc).__name__}: {exc})")
         tuned_figs: list[str] = []
         for traj, stem in TUNED_FIGURES.items():
             try:
@@ -1118,6 +1165,17 @@ def _report_md(
             steps = f"{r.log.n}/{r.log.n_steps_planned}" if r.log is not None else "?"
             rows.append([n, f"{r.diverged_time:g}", steps, reason])
         L.append(markdown_table(["run", "diverged at t [s]", "steps done", "reason"], rows) + "\n")
+        if (res.out / f"{ESKF_FIGURE}.png").is_file():
+            L.append(
+                "What the literal ESKF does before the end (noisy spiral, honest controller): "
+                "with `R0 = 9e-4` against noise variances of 0.04-0.16 and a process variance "
+                "of 2.4e4 per step on the current, the current estimate (left) jumps to "
+                "several metres per second within 2 s while the true current is at most "
+                "0.5 m/s (zero, not drawn on the log scale, without current); `A(k)` is built "
+                "from the estimate, and from t = 4-5 s the state estimate (right) grows by "
+                "orders of magnitude per step until it is no longer finite (PAPER_NOTES 8).\n"
+            )
+            L.append(f"![literal ESKF]({ESKF_FIGURE}.png)\n")
     if feas_md:
         L.append("## Reference feasibility (PAPER_NOTES 20)\n")
         L.append(

@@ -79,7 +79,7 @@ def test_every_output_is_written(built: report.ReportResult) -> None:
 
 def test_pngs_are_readable_sized_and_not_blank(built: report.ReportResult) -> None:
     pngs = [p for p in built.written if p.suffix == ".png"]
-    assert len(pngs) == len(report.FIGURES) + 1
+    assert len(pngs) == len(report.FIGURES) + 2  # + feasibility + the literal-ESKF figure
     for p in pngs:
         with Image.open(p) as im:
             w, h = im.size
@@ -153,3 +153,11 @@ def test_partial_folder_builds_what_it_can(results: Path, tmp_path: Path) -> Non
     assert not (out / "fig04_sine_trajectories_clean.png").exists()  # no clean sine run
     t2 = pd.read_csv(out / "table2_spiral.csv")
     assert set(t2[t2.status == "ok"].scenario) == {"spiral_random_clean"}
+
+
+def test_eskf_diagnostic_figure(built: report.ReportResult) -> None:
+    """The literal-ESKF figure is drawn from the honest noisy spiral runs and embedded (its
+    pixels are checked with the others in test_pngs_are_readable_sized_and_not_blank)."""
+    png = built.out / f"{report.ESKF_FIGURE}.png"
+    assert png in built.written and png.is_file()
+    assert f"({report.ESKF_FIGURE}.png)" in (built.out / "report.md").read_text()
