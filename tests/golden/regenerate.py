@@ -25,6 +25,12 @@ CASES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     # its divergence time moves with round-off: the golden window stops before that (3 s);
     # test_golden checks the divergence itself qualitatively
     ("spiral_random_3s", "configs/spiral_random.yaml", ("sim.duration=3",)),
+    # tuned scenarios exercise the controller where it acts: active bounds (piqp), the EKF
+    # form of the estimator with noise. 20 s: a solver-tolerance perturbation changes these
+    # metrics by ~2e-9 relative at 20 s but by ~1e-4 at 30 s (the loop amplifies it)
+    ("tuned_spiral_constant_clean_20s", "configs/tuned/spiral_constant_clean.yaml",
+     ("sim.duration=20",)),
+    ("tuned_spiral_constant_20s", "configs/tuned/spiral_constant.yaml", ("sim.duration=20",)),
 )
 #: compared with RTOL / ATOL
 FLOAT_METRICS = (
