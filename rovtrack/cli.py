@@ -107,6 +107,26 @@ def run_cmd(
         console.print(f"wrote {result.log_path} and {result.metrics_path}")
 
 
+@app.command()
+def plot(
+    run: Annotated[Path, typer.Argument(help="a run folder (with log.h5) or a log.h5 file")],
+    out: Annotated[Path | None, typer.Option(help="output folder [default: the run folder]")] = None,
+) -> None:
+    """Draw one run (path, errors, attitude, current estimate, forces) into run.png/.pdf."""
+    from rovtrack.log import read_h5
+    from rovtrack.plots import plot_run
+
+    path = run / "log.h5" if run.is_dir() else run
+    try:
+        log = read_h5(path)
+    except (OSError, KeyError) as exc:
+        err_console.print(f"[red]error:[/red] {path}: not a readable rovtrack log ({exc})",
+                          highlight=False)
+        raise typer.Exit(code=2) from None
+    for p in plot_run(log, out if out is not None else path.parent):
+        console.print(f"wrote {p}")
+
+
 def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> None:
     t = Table(title=f"{m['name']} (metrics for t >= {m['t_start']} s)")
     t.add_column("metric")

@@ -45,7 +45,8 @@ def git_commit() -> str:
 #: modules that only read, present or schedule results: editing them never changes a run,
 #: so they are left out of :func:`source_digest`
 NOT_SIMULATION = frozenset(
-    {"cli.py", "report.py", "reproduce.py", "feasibility.py", "sweep.py", "executors.py"}
+    {"cli.py", "report.py", "reproduce.py", "feasibility.py", "sweep.py", "executors.py",
+     "plots.py"}
 )
 
 
