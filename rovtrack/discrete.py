@@ -113,3 +113,66 @@ class DiscreteModel:
     def affine(self, d: Array) -> Array:
         """The constant part of the prediction: ``E d + e0`` (12)."""
         return self.E @ d + self.e0
+
+
+def euler_jacobian(model: RovModel, x: Array, d: Array, dt: float) -> Array:
+    """Jacobian ``(12, 18)`` of eq 21's Euler step without input, ``f(x, d) = x + T xdot``,
+    with respect to ``[x (12); d (6)]`` (the EKF form of the ESKF, ``linearisation: jacobian``).
+
+    ``xdot = [J(eta) nu; -M^-1 (C(nu_r) nu_r + D(nu_r) nu_r + g(eta))]``, ``nu_r = nu - d``.
+    With ``a = M_11 v``, ``b = M_22 w`` for ``nu_r = [v; w]`` (M diagonal), Fossen's
+    ``C(nu_r) nu_r = [w x a; v x a + w x b]``, so its derivative is
+    ``[[S(w) M_11, -S(a)], [S(v) M_11 - S(a), S(w) M_22 - S(b)]]``; ``D(nu_r) nu_r`` gives
+    ``diag(D_lin + 2 D_quad |nu_r|)``. The attitude derivatives of ``R v`` use
+    ``dR/dphi = R S(e1)``, ``dR/dtheta = Rz Ry S(e2) Rx``, ``dR/dpsi = S(e3) R``.
+    """
+    from rovtrack.kinematics import Rzyx, Smtrx, Tzyx
+
+    phi, th, psi = float(x[3]), float(x[4]), float(x[5])
+    v_lin, w_ang = x[6:9], x[9:12]
+    out = np.zeros((12, 18))
+    out[:12, :12] = np.eye(12)
+    # kinematics: eta+ = eta + T J(eta) nu
+    R = Rzyx(phi, th, psi)
+    Tm = Tzyx(phi, th)
+    out[:3, 6:9] = dt * R
+    out[3:6, 9:12] = dt * Tm
+    e1, e2, e3 = np.eye(3)
+    cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
+    Rx = np.array([[1, 0, 0], [0, cphi, -sphi], [0, sphi, cphi]])
+    RzRy = R @ Rx.T
+    out[:3, 3] += dt * (R @ np.cross(e1, v_lin))
+    out[:3, 4] += dt * (RzRy @ np.cross(e2, Rx @ v_lin))
+    out[:3, 5] += dt * np.cross(e3, R @ v_lin)
+    q, r = float(w_ang[1]), float(w_ang[2])
+    sec2 = 1.0 / (cth * cth)
+    out[3:6, 3] += dt * np.array(
+        [q * cphi * sth / cth - r * sphi * sth / cth, -q * sphi - r * cphi,
+         q * cphi / cth - r * sphi / cth]
+    )
+    out[3:6, 4] += dt * np.array(
+        [(q * sphi + r * cphi) * sec2, 0.0, (q * sphi + r * cphi) * sth * sec2]
+    )
+    # dynamics: nu+ = nu - T M^-1 (C(nu_r) nu_r + D(nu_r) nu_r + g(eta))
+    nu_r = x[6:] - d
+    vr, wr = nu_r[:3], nu_r[3:]
+    M1, M2 = np.diag(model.Mdiag[:3]), np.diag(model.Mdiag[3:])
+    a, b = M1 @ vr, M2 @ wr
+    Kc = np.zeros((6, 6))
+    Kc[:3, :3] = Smtrx(wr) @ M1
+    Kc[:3, 3:] = -Smtrx(a)
+    Kc[3:, :3] = Smtrx(vr) @ M1 - Smtrx(a)
+    Kc[3:, 3:] = Smtrx(wr) @ M2 - Smtrx(b)
+    Kc += np.diag(model.D_lin + 2.0 * model.D_quad * np.abs(nu_r))
+    MK = (dt / model.Mdiag)[:, None] * Kc
+    out[6:12, 6:12] -= MK
+    out[6:12, 12:18] = MK
+    if model.restoring_on:
+        xb, yb, zb = (model.params.x_b * model.B_force, model.params.y_b * model.B_force,
+                      model.params.z_b * model.B_force)
+        dg = np.zeros((6, 2))  # d g / d[phi, theta], rows 3-5 only
+        dg[3] = [-yb * cth * sphi - zb * cth * cphi, -yb * sth * cphi + zb * sth * sphi]
+        dg[4] = [xb * cth * sphi, -zb * cth + xb * sth * cphi]
+        dg[5] = [xb * cth * cphi, -xb * sth * sphi + yb * cth]
+        out[6:12, 3:5] -= (dt / model.Mdiag)[:, None] * dg
+    return out

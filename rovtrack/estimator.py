@@ -30,7 +30,7 @@ from pydantic import BaseModel, Field
 from scipy.linalg.lapack import dposv
 
 from rovtrack._types import STRICT, Array, Vec6, Vec18, arr
-from rovtrack.discrete import DiscreteModel
+from rovtrack.discrete import DiscreteModel, euler_jacobian
 from rovtrack.kinematics import KinematicSingularityError
 
 _P0_DEFAULT = [0.09] * 3 + [0.04] * 3 + [0.01] * 6 + [0.09] * 3 + [0.0] * 3
@@ -243,7 +243,8 @@ class Eskf:
             z+ = f(zc) + B_d tau,    f(z) = [A(z) x + E(z) d + e0; d]    (eq 21 at zc)
             P+ = (1 + theta0) F (P - L K_d P) F^T + Q_w,    F = df/dz at zc
 
-        ``F`` by central differences (step 1e-6) on a private :class:`DiscreteModel`.
+        ``F`` from :func:`rovtrack.discrete.euler_jacobian` (analytic; tested against central
+        differences).
         """
         P = self.P
         Pr = P[:6, :]
@@ -257,13 +258,8 @@ class Eskf:
         zc = self.z + (y - self.z[:6]) @ Lt
         if self._dm is None:
             self._dm = DiscreteModel(model.model, model.dt)
-        dm, F, step = self._dm, self._F, 1e-6
-        for i in range(18):
-            zp = zc.copy()
-            zp[i] += step
-            fp = self._drift(dm, zp)
-            zp[i] -= 2.0 * step
-            F[:12, i] = (fp - self._drift(dm, zp)) / (2.0 * step)
+        dm, F = self._dm, self._F
+        F[:12] = euler_jacobian(model.model, zc[:12], zc[12:], model.dt)
         z = zc.copy()
         z[:12] = self._drift(dm, zc) + dm.B @ u
         Pn = F @ (P - Lt.T @ Pr) @ F.T

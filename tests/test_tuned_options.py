@@ -110,3 +110,31 @@ def test_tuned_scenarios_load_and_say_what_changed() -> None:
         assert s.provenance.label == "tuned", f
         assert s.provenance.changes.strip(), f
         assert s.mpc.noise_in_cost is False, f
+
+
+@pytest.mark.parametrize("restoring", [False, True])
+def test_euler_jacobian_equals_central_differences(restoring: bool) -> None:
+    """The analytic Jacobian of eq 21's Euler step (EKF form) against central differences of
+    the step itself, built from DiscreteModel (A x + E d + e0), on random states."""
+    from rovtrack.discrete import DiscreteModel, euler_jacobian
+    from rovtrack.vehicle import RovModel, RovParams
+
+    rng = np.random.default_rng(7)
+    model = RovModel(RovParams(), restoring=restoring)
+    dm = DiscreteModel(model, 0.5)
+
+    def step(z: np.ndarray) -> np.ndarray:
+        dm.update(z[:12], z[12:])
+        return dm.A @ z[:12] + dm.E @ z[12:] + dm.e0
+
+    for _ in range(10):
+        z = np.r_[rng.normal(size=3), rng.normal(scale=0.5, size=3), rng.normal(size=6),
+                  rng.normal(scale=0.3, size=3), rng.normal(scale=0.1, size=3)]
+        num = np.zeros((12, 18))
+        for i in range(18):
+            zp, zm = z.copy(), z.copy()
+            zp[i] += 1e-6
+            zm[i] -= 1e-6
+            num[:, i] = (step(zp) - step(zm)) / 2e-6
+        np.testing.assert_allclose(euler_jacobian(model, z[:12], z[12:], 0.5), num,
+                                   rtol=1e-7, atol=1e-8)
