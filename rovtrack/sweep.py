@@ -22,7 +22,8 @@ Outputs in the sweep's folder ``DIR``:
 
 * ``points/<key>.json``: one record per point, written atomically as the point completes;
   ``key`` hashes the resolved scenario (``Scenario.to_yaml()``) and the code version
-  (rovtrack version + git commit). A re-run skips the points whose record exists, except
+  (``provenance.code_version()``: version, simulation-source digest, package versions).
+  A re-run skips the points whose record exists, except
   those that raised (status ``error``), which are retried (with ``keep_logs``, also those
   whose log is missing). ``status`` is ``ok``,
   ``diverged`` (metrics of the run up to the divergence, ``error`` gives the reason) or
