@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, Field
 
-from rovtrack._types import STRICT, Array, Vec6, arr
+from rovtrack._types import STRICT, Array, Vec6
 
 
 class NoiseConfig(BaseModel):
@@ -34,6 +34,3 @@ class Sensor:
         """``y = K x + F n`` (eq 22)."""
         return x[:6] + self.F * n
 
-
-def noise_config_arr(cfg: NoiseConfig) -> Array:
-    return arr(cfg.F)
