@@ -17,7 +17,7 @@ read off the consistent entries of eqs 77-78 (z positive down):
 from __future__ import annotations
 
 import numpy as np
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 
 from rovtrack._types import STRICT, Array
 
@@ -34,6 +34,16 @@ class AllocationConfig(BaseModel):
     x_v: float = Field(default=1.0, gt=0, description="vertical thruster x offset [m]")
     y_v: float = Field(default=0.555, gt=0, description="vertical thruster y offset [m]")
     z_v: float = Field(default=0.6, description="vertical thruster z offset [m]")
+
+    @model_validator(mode="after")
+    def _full_rank(self) -> AllocationConfig:
+        rank = int(np.linalg.matrix_rank(thrust_matrix(*thruster_geometry(self))))
+        if rank != 6:
+            raise ValueError(
+                f"this geometry gives a thruster matrix T_r of rank {rank}; a fully actuated "
+                "ROV needs rank 6 (change delta, sigma or the offsets)"
+            )
+        return self
 
 
 def thruster_geometry(cfg: AllocationConfig) -> tuple[Array, Array]:

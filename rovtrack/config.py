@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import enum
+import re
 import typing
 from pathlib import Path
 from typing import Any, Literal
@@ -18,7 +19,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
-from rovtrack._types import STRICT, Vec6
+from rovtrack._types import STRICT, StrictInt, Vec6
 from rovtrack.allocation import AllocationConfig
 from rovtrack.currents import CurrentConfig, NoCurrent
 from rovtrack.estimator import EskfConfig, EstimatorConfig
@@ -30,7 +31,23 @@ from rovtrack.vehicle import DynamicsForm, RovParams
 
 # libyaml's C dumper/loader when PyYAML was built with it: the same YAML, several times faster
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_BaseLoader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Loader(_BaseLoader):
+    """Safe YAML loading that refuses a key given twice in one mapping (YAML itself keeps
+    the last one silently)."""
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 class SimConfig(BaseModel):
@@ -50,7 +67,9 @@ class SimConfig(BaseModel):
 class PlantConfig(BaseModel):
     model_config = STRICT
     integrator: Integrator = Field(default=Integrator.rk4, description="truth integrator: euler | rk4")
-    substeps: int = Field(default=2, ge=1, le=1000, description="integrator sub-steps per control period")
+    substeps: StrictInt = Field(
+        default=2, ge=1, le=1000, description="integrator sub-steps per control period"
+    )
     dynamics: DynamicsForm = Field(
         default=DynamicsForm.paper,
         description="paper: M dnu/dt as in eq 5; fossen: M dnu_r/dt (adds M dnu_c/dt)",
@@ -97,7 +116,7 @@ class Scenario(BaseModel):
     name: str = Field(default="", description="scenario name (defaults to the file stem)")
     description: str = Field(default="", description="free text")
     provenance: Provenance = Field(default_factory=Provenance)
-    seed: int = Field(default=0, ge=0, description="seeds every random stream of the run")
+    seed: StrictInt = Field(default=0, ge=0, description="seeds every random stream of the run")
     sim: SimConfig
     plant: PlantConfig = Field(default_factory=PlantConfig)
     vehicle: RovParams = Field(default_factory=RovParams)
@@ -109,6 +128,15 @@ class Scenario(BaseModel):
     mpc: MpcConfig = Field(default_factory=MpcConfig)
     allocation: AllocationConfig = Field(default_factory=AllocationConfig)
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+
+    @model_validator(mode="after")
+    def _check_window(self) -> Scenario:
+        if self.metrics.t_start >= self.sim.n_steps * self.sim.dt:
+            raise ValueError(
+                f"metrics.t_start: {self.metrics.t_start:g} s is not before the end of the run "
+                f"({self.sim.n_steps * self.sim.dt:g} s): the metrics window would be empty"
+            )
+        return self
 
     def to_yaml(self) -> str:
         """The resolved configuration (every default filled in) as YAML."""
@@ -204,6 +232,14 @@ def format_errors(err: ValidationError) -> list[str]:
                 msg = f"unknown {key} {ctx.get('tag')!r}; allowed: {ctx.get('expected_tags')}"
             else:
                 msg = "required field is missing"
+        elif e["type"] in ("too_short", "too_long") and "input" in e:
+            want = (e.get("ctx") or {}).get("min_length") or (e.get("ctx") or {}).get("max_length")
+            msg = f"{msg} (got {e['input']!r}; give {want} numbers, or one number for all)"
+        elif e["type"] == "value_error":
+            msg = msg.removeprefix("Value error, ")
+            field, sep, rest = msg.partition(": ")
+            if sep and re.fullmatch(r"[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)+", field):
+                path, msg = field, rest  # a cross-field check names its field itself
         elif "input" in e:
             msg = f"{msg} (got {e['input']!r})"
         out.append(f"{path}: {msg}")
@@ -227,7 +263,11 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+def _read_yaml(
+    path: Path, chain: tuple[Path, ...] = (), files: list[tuple[Path, dict[str, Any]]] | None = None
+) -> dict[str, Any]:
+    """The merged mapping of ``path`` and its ``extends`` chain; ``files`` collects each file's
+    own mapping, the most derived first (to say which file an invalid field comes from)."""
     src = str(path)
     if path.resolve() in chain:
         raise ConfigError(src, ["extends: circular reference"])
@@ -244,12 +284,48 @@ def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(src, ["<root>: the file must hold a mapping of keys"])
     parent = data.pop("extends", None)
+    if files is not None:
+        files.append((path, data))
     if parent is None:
         return data
     if not isinstance(parent, str):
         raise ConfigError(src, ["extends: must be a path (string) relative to this file"])
-    base = _read_yaml(path.parent / parent, (*chain, path.resolve()))
+    base = _read_yaml(path.parent / parent, (*chain, path.resolve()), files)
     return _merge(base, data)
+
+
+def _defines(data: dict[str, Any], dotted: str) -> bool:
+    node: Any = data
+    for key in dotted.split("."):
+        if not isinstance(node, dict) or key not in node:
+            return False
+        node = node[key]
+    return True
+
+
+def _attribute(
+    problems: list[str], files: list[tuple[Path, dict[str, Any]]], overridden: set[str]
+) -> list[str]:
+    """Say where each invalid field was set: by ``--set``, or in which file of an ``extends``
+    chain (the most derived file that defines its path, or that path's section)."""
+    out = []
+    for p in problems:
+        path, sep, _ = p.partition(": ")
+        where = None
+        if sep:
+            parts = [q for q in path.split(".") if not q.isdigit()]
+            for n in range(len(parts), 0, -1):
+                prefix = ".".join(parts[:n])
+                if prefix in overridden:
+                    where = "--set"
+                    break
+                if len(files) > 1:
+                    where = next((str(f) for f, d in files if _defines(d, prefix)), None)
+                    if where is not None:
+                        break
+        label = "set by --set" if where == "--set" else f"set in {where}"
+        out.append(f"{p} [{label}]" if where is not None else p)
+    return out
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -313,12 +389,19 @@ def scenario_from_dict(data: dict[str, Any], source: str, default_name: str = ""
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
     """Read, merge (``extends``), override (``--set``) and validate a scenario file."""
     path = Path(path)
-    data = _read_yaml(path)
+    files: list[tuple[Path, dict[str, Any]]] = []
+    data = _read_yaml(path, files=files)
     source = str(path)
     if overrides:
         data = apply_overrides(data, overrides)
         source += " (with --set " + ", ".join(overrides) + ")"
-    return scenario_from_dict(data, source, path.stem)
+    try:
+        return scenario_from_dict(data, source, path.stem)
+    except ConfigError as exc:
+        overridden = {o.partition("=")[0].strip() for o in overrides or []}
+        if len(files) < 2 and not overridden:
+            raise
+        raise ConfigError(exc.source, _attribute(exc.problems, files, overridden)) from None
 
 
 def _variants(ann: Any) -> list[type[BaseModel]]:

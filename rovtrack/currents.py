@@ -10,9 +10,9 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, field_validator
 
-from rovtrack._types import STRICT, Array, Vec3, arr
+from rovtrack._types import STRICT, Array, NonNegVec3, Vec3, arr
 
 
 def _pad6(v: Array) -> Array:
@@ -42,12 +42,12 @@ class ConstantCurrent(BaseModel):
         "the angular part zero as the paper prints it",
     )
 
-    @model_validator(mode="after")
-    def _check(self) -> ConstantCurrent:
-        v = self.velocity
+    @field_validator("velocity")
+    @classmethod
+    def _check(cls, v: list[float]) -> list[float]:
         if len(v) not in (3, 6) or (len(v) == 6 and any(x != 0 for x in v[3:])):
-            raise ValueError("velocity must have 3 entries [m/s], or 6 with the last three 0")
-        return self
+            raise ValueError("must have 3 entries [m/s], or 6 with the last three 0")
+        return v
 
     def series(self, n_steps: int, dt: float, rng: np.random.Generator) -> Array:
         return np.tile(_pad6(arr(self.velocity[:3])), (n_steps, 1))
@@ -62,7 +62,7 @@ class RandomCurrent(BaseModel):
 
     model_config = STRICT
     kind: Literal["random"] = "random"
-    sigma: Vec3 = Field(default=[0.3, 0.3, 0.3], description="standard deviation per axis [m/s]")
+    sigma: NonNegVec3 = Field(default=[0.3, 0.3, 0.3], description="standard deviation per axis [m/s]")
     mean: Vec3 = Field(default=[0.0, 0.0, 0.0], description="mean per axis [m/s]")
     resample: Literal["run", "step"] = Field(
         default="run", description="draw once per run ('run') or at every control step ('step')"
@@ -91,7 +91,7 @@ class GaussMarkovCurrent(BaseModel):
     model_config = STRICT
     kind: Literal["gauss_markov"] = "gauss_markov"
     mean: Vec3 = Field(default=[0.0, 0.0, 0.0], description="mean current per axis [m/s]")
-    sigma: Vec3 = Field(default=[0.3, 0.3, 0.3], description="stationary std per axis [m/s]")
+    sigma: NonNegVec3 = Field(default=[0.3, 0.3, 0.3], description="stationary std per axis [m/s]")
     time_constant: float = Field(default=60.0, gt=0, description="correlation time [s]")
 
     def series(self, n_steps: int, dt: float, rng: np.random.Generator) -> Array:

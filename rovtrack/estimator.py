@@ -29,7 +29,7 @@ import numpy as np
 from pydantic import BaseModel, Field
 from scipy.linalg.lapack import dposv
 
-from rovtrack._types import STRICT, Array, Vec6, Vec18, arr
+from rovtrack._types import STRICT, Array, NonNegVec6, NonNegVec18, PosVec6, arr
 from rovtrack.discrete import DiscreteModel, euler_jacobian
 from rovtrack.kinematics import KinematicSingularityError
 
@@ -50,15 +50,15 @@ class EskfConfig(BaseModel):
 
     model_config = STRICT
     kind: Literal["eskf"] = "eskf"
-    R0: Vec6 = Field(default=[0.0009] * 6, description="diagonal of R0 (eq 31) [m^2, rad^2]")
+    R0: PosVec6 = Field(default=[0.0009] * 6, description="diagonal of R0 (eq 31) [m^2, rad^2]")
     theta0: float = Field(default=1e-6, gt=0, description="robustness weight theta_0 (eqs 31-32) [-]")
-    q_k: Vec6 = Field(default=[0.001] * 6, description="q_k of eqs 37, 39 [(m/s)^2]")
+    q_k: NonNegVec6 = Field(default=[0.001] * 6, description="q_k of eqs 37, 39 [(m/s)^2]")
     Q_k_factor: float = Field(default=6.0, ge=0, description="printed factor of eq 37, Q_k = f diag(q_k)")
     Q1_factor: float = Field(
         default=4.0, ge=0, description="printed factor of eq 36, Q_1 = blkdiag(0, f Q_k)"
     )
     Q2: float = Field(default=0.0009, ge=0, description="Q_2 = Q2 * I_12 on the 12 states (eq 38)")
-    P0: Vec18 = Field(
+    P0: NonNegVec18 = Field(
         default=_P0_DEFAULT,
         description="diagonal of the initial covariance P_0 (not in the paper): "
         "[pose (m^2, rad^2), velocity ((m/s)^2, (rad/s)^2), current ((m/s)^2)]",

@@ -38,10 +38,10 @@ import numpy as np
 import piqp
 from numpy.lib.stride_tricks import as_strided
 from numpy.typing import NDArray
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, ValidationInfo, field_validator
 from scipy.linalg.lapack import dposv
 
-from rovtrack._types import STRICT, Array, Vec6, arr
+from rovtrack._types import STRICT, Array, BoundVec6, NonNegVec6, PosVec6, StrictInt, arr
 from rovtrack.discrete import DiscreteModel
 
 
@@ -66,21 +66,21 @@ class MpcConfig(BaseModel):
     """Section 4's settings are the defaults (N = 10, Q_y = Q_u = I, the h bounds)."""
 
     model_config = STRICT
-    horizon: int = Field(default=10, ge=1, le=1000, description="prediction horizon N [steps]")
-    Q_y: Vec6 = Field(default=[1.0] * 6, description="diagonal of Q_y [1/m^2, 1/rad^2]")
-    Q_u: Vec6 = Field(default=[1.0] * 6, description="diagonal of Q_u on increments [1/N^2, 1/(N m)^2]")
-    h_max: Vec6 = Field(
+    horizon: StrictInt = Field(default=10, ge=1, le=1000, description="prediction horizon N [steps]")
+    Q_y: NonNegVec6 = Field(default=[1.0] * 6, description="diagonal of Q_y [1/m^2, 1/rad^2]")
+    Q_u: PosVec6 = Field(default=[1.0] * 6, description="diagonal of Q_u on increments [1/N^2, 1/(N m)^2]")
+    h_min: BoundVec6 | None = Field(default=None, description="lower bound on h [N, N m]; -h_max if absent")
+    h_max: BoundVec6 = Field(
         default=[300.0, 300.0, 300.0, 150.0, 150.0, 150.0],
         description="upper bound on the increment h per step [N, N m] (eq 51); .inf for none "
         "(piqp may stall on huge finite bounds such as 1e9)",
     )
-    h_min: Vec6 | None = Field(default=None, description="lower bound on h [N, N m]; -h_max if absent")
     noise_in_cost: bool = Field(
         default=False,
         description="use the realised measurement noise n(k) in the cost (eqs 60-72); "
         "an oracle no real controller has",
     )
-    max_iter: int = Field(default=100, ge=1, description="piqp iteration limit per solve")
+    max_iter: StrictInt = Field(default=100, ge=1, description="piqp iteration limit per solve")
     eps_abs: float = Field(default=1e-8, gt=0, description="piqp absolute tolerance")
     eps_rel: float = Field(default=1e-9, gt=0, description="piqp relative tolerance")
     unconstrained_first: bool = Field(
@@ -101,16 +101,17 @@ class MpcConfig(BaseModel):
         f"multistage KKT) | auto (condensed below N = {AUTO_SPARSE_HORIZON}, else sparse)",
     )
 
-    @model_validator(mode="after")
-    def _check(self) -> MpcConfig:
-        if any(q < 0 for q in self.Q_y):
-            raise ValueError("Q_y entries must be >= 0")
-        if any(q <= 0 for q in self.Q_u):
-            raise ValueError("Q_u entries must be > 0 (the QP must be strictly convex)")
-        lo = [-v for v in self.h_max] if self.h_min is None else self.h_min
-        if any(a >= b for a, b in zip(lo, self.h_max, strict=True)):
-            raise ValueError("h_min must be < h_max element-wise (h_max > 0 when h_min is absent)")
-        return self
+    @field_validator("h_max")
+    @classmethod
+    def _check_bounds(cls, h_max: list[float], info: ValidationInfo) -> list[float]:
+        h_min = info.data.get("h_min")
+        lo = [-v for v in h_max] if h_min is None else h_min
+        if any(a >= b for a, b in zip(lo, h_max, strict=True)):
+            raise ValueError(
+                "must be > h_min element-wise" if h_min is not None
+                else "must be > 0 element-wise (h_min = -h_max when h_min is not given)"
+            )
+        return h_max
 
     def bounds(self) -> tuple[Array, Array]:
         hi = arr(self.h_max)

@@ -9,12 +9,12 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, Field
 
-from rovtrack._types import STRICT, Array, Vec6
+from rovtrack._types import STRICT, Array, NonNegVec6
 
 
 class NoiseConfig(BaseModel):
     model_config = STRICT
-    F: Vec6 = Field(
+    F: NonNegVec6 = Field(
         default=[0.4, 0.3, 0.3, 0.2, 0.4, 0.3],
         description="diagonal of F: noise std of [x, y, z] [m] and [phi, theta, psi] [rad]",
     )

@@ -20,8 +20,9 @@ from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
+from rovtrack._types import STRICT
 from rovtrack.kinematics import Smtrx
 
 Array = NDArray[np.float64]
@@ -43,7 +44,7 @@ class RovParams(BaseModel):
     coefficients are positive (``D = diag(X_u + X_|u|u |u_r|, ...)``).
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = STRICT
 
     m: float = Field(4187.5, gt=0, description="mass [kg]")
     Ix: float = Field(2038.0, gt=0, description="roll moment of inertia [kg m^2]")

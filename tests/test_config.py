@@ -218,9 +218,65 @@ def test_missing_required_fields(tmp_path: Path) -> None:
 
 
 def test_cross_field_checks(tmp_path: Path) -> None:
-    assert "h_min must be < h_max" in str(_error(tmp_path, {"mpc": {"h_max": [1, 1, 1, 1, 1, -1]}}))
-    assert "Q_u" in str(_error(tmp_path, {"mpc": {"Q_u": 0}}))
+    msg = str(_error(tmp_path, {"mpc": {"h_max": [1, 1, 1, 1, 1, -1]}}))
+    assert "mpc.h_max: must be > 0 element-wise (h_min = -h_max" in msg
+    msg = str(_error(tmp_path, {"mpc": {"h_min": [0] * 6, "h_max": [1, 1, 1, 1, 1, -1]}}))
+    assert "mpc.h_max: must be > h_min element-wise" in msg
+    assert "mpc.Q_u.0: Input should be greater than 0" in str(_error(tmp_path, {"mpc": {"Q_u": 0}}))
     assert "changes" in str(_error(tmp_path, {"provenance": {"label": "tuned"}}))
+    msg = str(_error(tmp_path, {"metrics": {"t_start": 1e4}}))
+    assert "metrics.t_start: 10000 s is not before the end of the run" in msg
+
+
+@pytest.mark.parametrize(
+    ("extra", "path", "text"),
+    [
+        ({"noise": {"F": float("nan")}}, "noise.F.0", "finite number"),
+        ({"initial": {"eta": [0, 0, 0, 0, 0, float("inf")]}}, "initial.eta.5", "finite number"),
+        ({"trajectory": {"kind": "spiral", "omega": float("nan")}}, "trajectory.omega", "finite"),
+        ({"vehicle": {"m": float("nan")}}, "vehicle.m", "finite number"),
+        ({"noise": {"F": -0.1}}, "noise.F.0", "greater than or equal to 0"),
+        ({"current": {"kind": "random", "sigma": -0.3}}, "current.sigma.0", "greater than or equal"),
+        ({"estimator": {"R0": 0}}, "estimator.R0.0", "greater than 0"),
+        ({"mpc": {"h_max": float("nan")}}, "mpc.h_max.0", "not NaN"),
+        ({"mpc": {"horizon": True}}, "mpc.horizon", "valid integer"),
+        ({"seed": "3"}, "seed", "valid integer"),
+        ({"allocation": {"delta": 0.0, "sigma": 0.0}}, "allocation", "rank 5"),
+        ({"current": {"kind": "constant", "velocity": [1, 2, 3, 4]}}, "current.velocity", "3 entries"),
+    ],
+)
+def test_non_finite_out_of_range_and_loose_values(
+    tmp_path: Path, extra: dict, path: str, text: str
+) -> None:
+    msg = str(_error(tmp_path, extra))
+    line = next((ln for ln in msg.splitlines() if f": {path}: " in ln), "")
+    assert text in line, msg
+
+
+def test_infinite_bounds_are_allowed(tmp_path: Path) -> None:
+    f = _write(tmp_path / "inf.yaml", _merged({"mpc": {"h_max": float("inf")}}))
+    assert load_scenario(f).mpc.h_max == [float("inf")] * 6
+
+
+def test_duplicate_yaml_key(tmp_path: Path) -> None:
+    f = _write(tmp_path / "dup.yaml", "seed: 1\nseed: 2\n")
+    with pytest.raises(ConfigError) as info:
+        load_scenario(f)
+    assert "duplicate key 'seed'" in str(info.value) and str(f) in str(info.value)
+
+
+def test_error_names_the_file_of_the_extends_chain_that_sets_it(tmp_path: Path) -> None:
+    base = dict(BASE)
+    base["sim"] = {"duration": 10.0, "bogus": 1}
+    _write(tmp_path / "base.yaml", base)
+    child = _write(tmp_path / "child.yaml", {"extends": "base.yaml", "mpc": {"horizon": -2}})
+    with pytest.raises(ConfigError) as info:
+        load_scenario(child, ["sim.dt=-1"])
+    lines = str(info.value).splitlines()
+    assert any("sim.bogus: unknown key" in ln and "[set in" in ln and "base.yaml]" in ln
+               for ln in lines)
+    assert any("mpc.horizon:" in ln and "child.yaml]" in ln for ln in lines)
+    assert any("sim.dt:" in ln and "[set by --set]" in ln for ln in lines)
 
 
 def test_every_problem_is_reported(tmp_path: Path) -> None:
