@@ -11,6 +11,7 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
@@ -46,6 +47,17 @@ def main(
     ] = False,
 ) -> None:
     """rovtrack: run, validate and report closed-loop ROV tracking experiments."""
+
+
+def _check_out_dir(path: Path) -> Path:
+    """An output folder must be a folder, or creatable: exit 2 before anything is written."""
+    existing = next((p for p in (path, *path.parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        what = "is a file" if existing == path else f"is inside the file {existing}"
+        msg = f"output folder {path} {what}"
+        err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
+        raise typer.Exit(code=2)
+    return path
 
 
 def _fail_config(exc: ConfigError) -> typer.Exit:
@@ -91,7 +103,7 @@ def run_cmd(
         scenario = load_scenario(config, set_ or [])
     except ConfigError as exc:
         raise _fail_config(exc) from None
-    out_dir = out if out is not None else Path("results") / config.stem
+    out_dir = _check_out_dir(out if out is not None else Path("results") / config.stem)
     n = scenario.sim.n_steps
     if quiet:
         result = run_to_dir(scenario, out_dir)
@@ -120,10 +132,10 @@ def plot(
     try:
         log = read_h5(path)
     except (OSError, KeyError) as exc:
-        err_console.print(f"[red]error:[/red] {path}: not a readable rovtrack log ({exc})",
-                          highlight=False)
+        msg = f"{path}: not a readable rovtrack log ({exc})"
+        err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
         raise typer.Exit(code=2) from None
-    for p in plot_run(log, out if out is not None else path.parent):
+    for p in plot_run(log, _check_out_dir(out) if out is not None else path.parent):
         console.print(f"wrote {p}")
 
 
@@ -161,7 +173,7 @@ def _monte_carlo(
     except ConfigError as exc:
         raise _fail_config(exc) from None
     # beside, not inside, the single run's folder: its metrics.csv has one row per seed
-    out_dir = out if out is not None else Path("results") / f"{config.stem}_seeds"
+    out_dir = _check_out_dir(out if out is not None else Path("results") / f"{config.stem}_seeds")
     result = sweep.run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
     if not quiet:
         _sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max", "diverged"))
@@ -199,11 +211,17 @@ def sweep_cmd(
         plan = sweep.load_sweep(sweep_file)
     except ConfigError as exc:
         raise _fail_config(exc) from None
-    out_dir = out if out is not None else Path("results") / "sweeps" / sweep_file.stem
-    result = sweep.run_sweep(
-        plan, out_dir, executor=executor, workers=workers, scheduler=scheduler,
-        keep_logs=keep_logs, console=None if quiet else err_console,
-    )
+    out_dir = _check_out_dir(out if out is not None else Path("results") / "sweeps" / sweep_file.stem)
+    try:
+        result = sweep.run_sweep(
+            plan, out_dir, executor=executor, workers=workers, scheduler=scheduler,
+            keep_logs=keep_logs, console=None if quiet else err_console,
+        )
+    except (OSError, TimeoutError) as exc:  # e.g. no Dask scheduler at --scheduler
+        where = f" (scheduler {scheduler})" if scheduler else ""
+        err_console.print(f"[red]error:[/red] the executor failed{escape(where)}: "
+                          f"{type(exc).__name__}: {escape(str(exc))}", highlight=False)
+        raise typer.Exit(code=1) from None
     if not quiet:
         _sweep_summary(result, (sweep.MAIN_METRIC,))
     raise typer.Exit(code=1 if result.n_error else 0)
@@ -286,6 +304,8 @@ def report_cmd(
     """Figures 4-13, Table 2, the sine table, the feasibility check, the tuned-scenario
     tables and figures and report.md from the run folders. Builds what exists and lists what
     is missing; exit 1 if no run was found."""
+    if out is not None:
+        _check_out_dir(out)
     raise typer.Exit(code=0 if _build_report(results, out, configs) else 1)
 
 
@@ -295,7 +315,7 @@ def _build_report(results: Path, out: Path | None, configs: Path) -> bool:
     try:
         res = build(results, out, configs)
     except Exception as exc:  # the report must never end in a traceback
-        err_console.print(f"[red]error:[/red] report failed: {type(exc).__name__}: {exc}")
+        err_console.print(f"[red]error:[/red] report failed: {type(exc).__name__}: {escape(str(exc))}")
         return False
     if res.missing:
         err_console.print(f"missing ({len(res.missing)}): {', '.join(res.missing)}",

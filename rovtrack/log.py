@@ -26,6 +26,7 @@ Root attributes: ``config`` (resolved YAML), ``seed``, ``version``, ``versions``
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import tempfile
@@ -101,6 +102,14 @@ class SimLog:
             setattr(self, name, a[: n + 1] if name in ("x", "ref") else a[:n])
 
 
+@functools.cache
+def _umask() -> int:
+    """The process umask (read once: ``os.umask`` can only be read by setting it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success it is renamed onto ``path``
@@ -113,6 +122,7 @@ def atomic_write(path: str | Path) -> Iterator[Path]:
     tmp = Path(name)
     try:
         yield tmp
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a normal file honours the umask
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

@@ -189,3 +189,14 @@ def test_metrics_csv_schema(short_run: tuple[Path, str]) -> None:
     assert row["name"] == "spiral_random_clean"
     assert row["n_steps"] == 10 and row["n_steps_planned"] == 10 and row["diverged"] == 0
     assert row["err_mean"] > 0 and row["rms_axis_mean"] > 0
+
+
+def test_out_that_is_a_file_exits_2_and_writes_nothing(tmp_path: Path) -> None:
+    afile = tmp_path / "afile"
+    afile.write_text("keep me")
+    cfg = str(Path(__file__).resolve().parents[1] / "configs" / "spiral_random_clean.yaml")
+    for out in (afile, afile / "sub"):
+        res = runner.invoke(app, ["run", cfg, "--out", str(out), "--set", "sim.duration=2"])
+        assert res.exit_code == 2, res.output
+        assert "output folder" in res.output
+    assert afile.read_text() == "keep me"

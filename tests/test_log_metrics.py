@@ -327,3 +327,17 @@ def test_unforeseen_numerical_failure_is_recorded_not_raised(
     assert np.isfinite(log.x[:4]).all() and np.isfinite(log.tau[:3]).all()
     row = pd.read_csv(tmp_path / "run" / "metrics.csv").iloc[0]
     assert row["diverged"] == 1 and row["n_steps"] == 4
+
+
+def test_results_honour_the_umask(tmp_path: Path) -> None:
+    """Atomic writes (mkstemp makes 0600) end with the mode a plain open() would give."""
+    import os
+    import stat
+
+    from rovtrack.log import _umask, atomic_write
+
+    with atomic_write(tmp_path / "x.txt") as tmp:
+        tmp.write_text("x")
+    mode = stat.S_IMODE(os.stat(tmp_path / "x.txt").st_mode)
+    assert mode == 0o666 & ~_umask()
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
