@@ -887,11 +887,22 @@ def _honest_lines(tables: dict[str, pd.DataFrame]) -> list[str]:
         if pairs.empty:
             continue
         rel = (pairs.err_mean_m_hon / pairs.err_mean_m_lit - 1) * 100
-        same_div = (pairs.diverged_lit == pairs.diverged_hon).all()
+        rel_rms = (pairs.rms_axis_mean_m_hon / pairs.rms_axis_mean_m_lit - 1) * 100
+        t_lit = pairs.diverged_time_s_lit.fillna(-1.0)
+        t_hon = pairs.diverged_time_s_hon.fillna(-1.0)
+        differ = pairs[(pairs.diverged_lit != pairs.diverged_hon) | (t_lit != t_hon)]
+        if differ.empty:
+            div = "every run diverges (or not) at the same time."
+        else:
+            div = "divergence differs: " + ", ".join(
+                f"{CURRENT_LABEL.get(str(r.current), r.current)} at t = "
+                f"{_fmt(r.diverged_time_s_lit)} s with the term, "
+                f"{_fmt(r.diverged_time_s_hon)} s without" for r in differ.itertuples()
+            ) + "."
         out.append(
             f"- {traj}: without the oracle noise term in the MPC cost (`*_honest`), err_mean "
-            f"changes by {rel.min():+.1f}% to {rel.max():+.1f}%"
-            + ("; divergence is the same." if same_div else "; divergence differs (see table).")
+            f"changes by {rel.min():+.1f}% to {rel.max():+.1f}% and rms_axis_mean by "
+            f"{rel_rms.min():+.1f}% to {rel_rms.max():+.1f}%; " + div
         )
     return out
 

@@ -149,7 +149,8 @@ def test_grid_range(tmp_path):
 def test_base_is_relative_to_the_sweep_file():
     p = sweep.load_sweep(ROOT / "configs" / "sweeps" / "spiral_horizon.yaml", code="t")
     assert len(p.points) == 3 * 2 * 4
-    assert p.points[0].scenario.name == "spiral_random"
+    assert p.points[0].scenario.name == "tuned_spiral_random"
+    assert p.points[0].scenario.provenance.label == "tuned"
 
 
 # --------------------------------------------------------------------------- running
