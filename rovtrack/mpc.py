@@ -56,10 +56,14 @@ class Formulation(StrEnum):
     auto = "auto"
 
 
-#: ``formulation: auto`` switches to the sparse QP from this horizon on. Measured with
-#: ``make bench`` (benchmarks/README.md): the condensed QP grows like N^3 and the sparse one
-#: like N; they cross between N = 20 and N = 30 on the reference machine.
-AUTO_SPARSE_HORIZON = 25
+#: ``formulation: auto`` switches to the sparse QP from this horizon on. With the paper's
+#: weights and piqp at every step the two cost the same between N = 20 and 30 (``make
+#: bench``), but the sparse form is the less robust one: with the tuned weights (Q_y = 1e8
+#: on attitudes) it hits piqp's iteration limit on many steps at N = 30-60 even with its
+#: cost-scaled fallback, where the condensed form converges in ~12 iterations and, with its
+#: unconstrained-first check, is also faster. So the condensed form is kept up to N = 60,
+#: and the sparse one serves the long horizons (N = 100: 4 ms instead of ~25 ms).
+AUTO_SPARSE_HORIZON = 60
 
 
 class MpcConfig(BaseModel):

@@ -19,7 +19,9 @@ vehicle's model, or full 12x12 and 12x6 blocks for any other model), the right-h
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from typing import Any
 
 import numpy as np
 import piqp
@@ -67,6 +69,7 @@ class SparseMpc:
         self._c = np.zeros(n)
         self._c2 = self._c.reshape(N, STAGE)
         self._solver: piqp.SparseSolver | None = None
+        self._scaled_solver: piqp.SparseSolver | None = None  # the fallback, see solve_qp
 
     @staticmethod
     def _pattern(N: int, structured: bool) -> tuple[sp.csc_matrix, Index, Index]:
@@ -132,7 +135,7 @@ class SparseMpc:
         if structured is not self._structured:  # first call, or another kind of model
             self._A_eq, self._pos, self._src = self._pattern(self.N, structured)
             self._structured = structured
-            self._solver = None
+            self._solver = self._scaled_solver = None
         A, B = model.A, model.B
         v = self._vals
         np.negative(A.ravel(), out=v[: NX * NX])
@@ -155,21 +158,42 @@ class SparseMpc:
         """Optimal increment sequence for the current estimate (eq 73)."""
         return self.solve_qp(*self.build(model, x0, d, tau_prev, y_ref, y_offset))
 
-    def solve_qp(self, A_eq: sp.csc_matrix, b: Array, c: Array) -> MpcResult:
-        """Solve the QP of :meth:`build` (piqp set up on the first call, then updated)."""
-        t0 = time.perf_counter()
-        try:
-            if self._solver is None:
-                s = piqp.SparseSolver()
-                piqp_settings(s.settings, self.cfg)
-                s.settings.kkt_solver = piqp.KKTSolver.sparse_multistage
-                s.setup(self.P, c, A_eq, b, None, None, None, self.x_l, self.x_u)
-                self._solver = s
+    def _solve_with(self, scaled: bool, A_eq: sp.csc_matrix, b: Array, c: Array) -> tuple[Any, Any]:
+        """Update (or set up, the first time) the unscaled or the cost-scaled solver; solve."""
+        solver = self._scaled_solver if scaled else self._solver
+        if solver is None:
+            solver = piqp.SparseSolver()
+            piqp_settings(solver.settings, self.cfg)
+            solver.settings.kkt_solver = piqp.KKTSolver.sparse_multistage
+            solver.settings.preconditioner_scale_cost = scaled
+            solver.setup(self.P, c, A_eq, b, None, None, None, self.x_l, self.x_u)
+            if scaled:
+                self._scaled_solver = solver
             else:
-                self._solver.update(A=A_eq, b=b, c=c)
-            status = self._solver.solve()
+                self._solver = solver
+        else:
+            solver.update(A=A_eq, b=b, c=c)
+        return solver, solver.solve()
+
+    def solve_qp(self, A_eq: sp.csc_matrix, b: Array, c: Array) -> MpcResult:
+        """Solve the QP of :meth:`build` (piqp set up on the first call, then updated).
+
+        If the solve does not converge, the same QP is solved again with piqp's cost scaling
+        on (``preconditioner_scale_cost``): with large pose weights (the tuned ``Q_y = 1e8``)
+        the unscaled multistage QP runs into the iteration limit on most steps, while with
+        small increment weights (``Q_u = 1e-4``) the scaled one does; each is right for one
+        regime, so the scaled solver is only the fallback. ``iterations`` counts both.
+        """
+        t0 = time.perf_counter()
+        first = 0
+        try:
+            solver, status = self._solve_with(False, A_eq, b, c)
+            if status != piqp.PIQP_SOLVED:
+                first = int(solver.result.info.iter)
+                solver, status = self._solve_with(True, A_eq, b, c)
         except (RuntimeError, ValueError):
-            self._solver = None
-            return MpcResult(np.zeros(6), np.zeros((self.N, 6)), QP_FAILED, 0,
+            self._solver = self._scaled_solver = None
+            return MpcResult(np.zeros(6), np.zeros((self.N, 6)), QP_FAILED, first,
                              time.perf_counter() - t0)
-        return finish(self._solver, status, t0, STAGE, self.lo, self.hi, self.N)
+        res = finish(solver, status, t0, STAGE, self.lo, self.hi, self.N)
+        return dataclasses.replace(res, iterations=res.iterations + first) if first else res

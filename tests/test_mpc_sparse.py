@@ -203,3 +203,35 @@ def test_sparse_pattern_follows_the_model_kind(rng: np.random.Generator) -> None
     assert nnz_structured < nnz_full
     assert r_dm.status == r_lin.status == QP_SOLVED
     np.testing.assert_allclose(r_lin.H, r_dm.H, rtol=1e-7, atol=1e-9 * np.abs(r_dm.H).max())
+
+
+def test_sparse_cost_scaled_fallback_on_tuned_weights() -> None:
+    """With the tuned weights (Q_y = 1e8 on attitudes) the unscaled multistage QP hits the
+    iteration limit on some steps; the cost-scaled retry solves them, and every step's
+    increments equal the condensed QP's on the same data."""
+    from rovtrack.config import load_scenario
+    from rovtrack.simulate import build, run
+
+    cfg = Path(__file__).resolve().parents[1] / "configs" / "tuned" / "spiral_constant_clean.yaml"
+    s = load_scenario(cfg, ["sim.duration=30", "mpc.horizon=30", "mpc.formulation=condensed"])
+    log = run(s)
+    loop = build(s)
+    dm, N = loop.discrete, s.mpc.horizon
+    condensed = make_mpc(s.mpc)
+    sparse = make_mpc(s.mpc.model_copy(update={"formulation": Formulation.sparse}))
+    retried = 0
+    for k in range(log.n):
+        dm.update(log.x_hat[k], log.d_hat[k])
+        tau_prev = log.tau[k - 1] if k else np.zeros(6)
+        args = (dm, log.x_hat[k], log.d_hat[k], tau_prev, loop.ref[k + 1 : k + 1 + N])
+        rs, rc = sparse.solve(*args), condensed.solve(*args)
+        assert rs.status == QP_SOLVED == rc.status, k
+        retried += rs.iterations > s.mpc.max_iter
+        scale = max(np.abs(rc.H).max(), 1e-9)
+        # the applied increment closely, the rest of the plan to this badly scaled QP's
+        # solver accuracy (both are interior-point solutions at eps 1e-8/1e-9)
+        np.testing.assert_allclose(rs.h, rc.h, rtol=0, atol=2e-3 * scale)
+        # (the last increment reaches no predicted pose: the condensed form fixes it at 0, the
+        # sparse one leaves it to its small Q_u cost and the solver tolerance)
+        np.testing.assert_allclose(rs.H[:-1], rc.H[:-1], rtol=0, atol=2e-2 * scale)
+    assert retried > 0  # the fallback was exercised
