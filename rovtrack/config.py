@@ -56,7 +56,8 @@ class SimConfig(BaseModel):
     dt: float = Field(default=0.5, gt=0, description="control period T [s] (section 4: 0.5)")
     divergence_error: float = Field(
         default=1000.0, gt=0,
-        description="position-error norm [m] beyond which the run is declared diverged",
+        description="position-error norm [m], of the vehicle from the reference or of the "
+        "estimate from the vehicle, beyond which the run is declared diverged",
     )
 
     @property

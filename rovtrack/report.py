@@ -1183,8 +1183,9 @@ def _report_md(
                 "of 2.4e4 per step on the current, the current estimate (left) jumps to "
                 "several metres per second within 2 s while the true current is at most "
                 "0.5 m/s (zero, not drawn on the log scale, without current); `A(k)` is built "
-                "from the estimate, and from t = 4-5 s the state estimate (right) grows by "
-                "orders of magnitude per step until it is no longer finite (PAPER_NOTES 8).\n"
+                "from the estimate, and the position estimate (right) drifts away from the "
+                "vehicle: metres by t = 2-3 s, hundreds of metres by 5 s; the run is declared "
+                "diverged once it is more than `sim.divergence_error` off (PAPER_NOTES 8).\n"
             )
             L.append(f"![literal ESKF]({ESKF_FIGURE}.png)\n")
     if feas_md:

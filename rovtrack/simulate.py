@@ -193,11 +193,14 @@ def _check(x: Array, est: Estimator, ref: Array, limit: float) -> str:
         return "non-finite true state"
     if not (np.isfinite(est.x_hat).all() and np.isfinite(est.d_hat).all()):
         return "non-finite estimate"
+    e_est = math.hypot(est.x_hat[0] - x[0], est.x_hat[1] - x[1], est.x_hat[2] - x[2])
+    if e_est > limit:
+        return f"position estimate more than sim.divergence_error = {limit:g} m off the vehicle"
     if abs(math.cos(x[4])) < COS_THETA_MIN:
         return "pitch reached the +-90 deg kinematic singularity"
     err = math.hypot(x[0] - ref[0], x[1] - ref[1], x[2] - ref[2])
     if err > limit:
-        return f"position error {err:.4g} m exceeds sim.divergence_error = {limit:g} m"
+        return f"position error beyond sim.divergence_error = {limit:g} m"
     return ""
 
 

@@ -251,13 +251,15 @@ def test_diverged_and_raising_points_are_recorded(base, tmp_path, monkeypatch):
 
 
 def test_monte_carlo_seeds_cli(tmp_path):
+    # the clean spiral with the random current: the seed draws the current, no run diverges
+    base = ROOT / "configs" / "spiral_random_clean.yaml"
     out = tmp_path / "mc"
-    res = CliRunner().invoke(app, ["run", str(BASE), "--seeds", "0:3", "--set", "sim.duration=5",
+    res = CliRunner().invoke(app, ["run", str(base), "--seeds", "0:3", "--set", "sim.duration=5",
                                    "--out", str(out), "--workers", "2", "--quiet"])
     assert res.exit_code == 0, res.output
     table = pd.read_csv(out / "metrics.csv")
     assert list(table["seed"]) == [0, 1, 2] and set(table["status"]) == {"ok"}
-    one = load_scenario(BASE, ["sim.duration=5", "seed=1"])
+    one = load_scenario(base, ["sim.duration=5", "seed=1"])
     assert table["err_mean"].iloc[1] == pytest.approx(
         metrics.compute(run(one))["err_mean"], rel=1e-12
     )
