@@ -81,7 +81,7 @@ def validate(config: ConfigArg, set_: SetOpt = None) -> None:
 def run_cmd(
     config: ConfigArg,
     out: Annotated[
-        Path | None, typer.Option(help="output folder [default: results/<config stem>/]")
+        Path | None, typer.Option(help="output folder (default: results/<config stem>/)")
     ] = None,
     set_: SetOpt = None,
     quiet: Annotated[bool, typer.Option(help="no progress bar or summary")] = False,
@@ -91,7 +91,9 @@ def run_cmd(
                      "writes one metrics row per seed and summary.csv (mean, std, 95 % CI) "
                      "(default folder: results/<config stem>_seeds/)"),
     ] = None,
-    workers: Annotated[int | None, typer.Option(min=1, help="worker processes for --seeds")] = None,
+    workers: Annotated[
+        int | None, typer.Option(min=1, help="worker processes for --seeds (default: usable CPUs)")
+    ] = None,
 ) -> None:
     """Run one scenario: writes log.h5 and metrics.csv, prints a summary."""
     from rovtrack.runner import run_to_dir
@@ -122,7 +124,7 @@ def run_cmd(
 @app.command()
 def plot(
     run: Annotated[Path, typer.Argument(help="a run folder (with log.h5) or a log.h5 file")],
-    out: Annotated[Path | None, typer.Option(help="output folder [default: the run folder]")] = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default: the run folder)")] = None,
 ) -> None:
     """Draw one run (path, errors, attitude, current estimate, forces) into run.png/.pdf."""
     from rovtrack.log import read_h5
@@ -257,7 +259,7 @@ def reproduce_cmd(
         "results"
     ),
     jobs: Annotated[
-        int | None, typer.Option(help="worker processes [default: one per core]", min=1)
+        int | None, typer.Option(help="worker processes (default: one per core)", min=1)
     ] = None,
     force: Annotated[bool, typer.Option(help="re-run even if config and code are unchanged")] = False,
     set_: SetOpt = None,
@@ -296,7 +298,7 @@ def reproduce_cmd(
 @app.command("report")
 def report_cmd(
     results: Annotated[Path, typer.Argument(help="results folder")] = Path("results"),
-    out: Annotated[Path | None, typer.Option(help="output folder [default: RESULTS/report/]")] = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default: RESULTS/report/)")] = None,
     configs: Annotated[
         Path, typer.Option(help="scenario folder (feasibility check when no run has a config)")
     ] = Path("configs"),

@@ -1140,7 +1140,7 @@ def _report_md(
         "7,400 kg of surge mass (note 19). The noisy runs end where the run is declared "
         "diverged; the logged reason is below (PAPER_NOTES 6-8 discuss the ESKF's weights: "
         "`theta0 = 1e-6` inflates the disturbance process noise a million-fold, `R0` is "
-        "50-180x below the simulated noise variance).\n"
+        "44-178x below the simulated noise variance).\n"
     )
     L += _divergence_lines(runs)
     L += _honest_lines(tables)
@@ -1184,7 +1184,7 @@ def _report_md(
                 "several metres per second within 2 s while the true current is at most "
                 "0.5 m/s (zero, not drawn on the log scale, without current); `A(k)` is built "
                 "from the estimate, and the position estimate (right) drifts away from the "
-                "vehicle: metres by t = 2-3 s, hundreds of metres by 5 s; the run is declared "
+                "vehicle: metres by t = 2-3 s, tens to hundreds of metres by 5 s; the run is declared "
                 "diverged once it is more than `sim.divergence_error` off (PAPER_NOTES 8).\n"
             )
             L.append(f"![literal ESKF]({ESKF_FIGURE}.png)\n")

@@ -442,7 +442,7 @@ def run_sweep(
                         "config": p.scenario.to_yaml()}
                 _write_json(rec, points_dir / f"{t.key}.json")
                 result.computed += 1
-                failed += rec["status"] != "ok"
+                failed += rec["status"] == "error"  # a diverged run is a result, not a failure
                 bar.update(task_id, advance=1, failed=failed)
                 if on_point is not None:
                     on_point(rec)

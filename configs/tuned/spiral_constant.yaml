@@ -3,7 +3,7 @@
 # (the paper's cost uses the realised noise n(k), an oracle: PAPER_NOTES 11).
 # Extends the literal scenario ../spiral_constant.yaml. Bounds and plant stay literal.
 # Why: R0 = 9e-4 against noise std 0.2-0.4 and a current random walk of 2.4e4 per step make the
-# literal filter diverge at t = 8.5 s (PAPER_NOTES 8). Here R0 = F^2 (the true noise), theta0 =
+# literal filter diverge (estimate 1 km off by t = 5.5 s; PAPER_NOTES 8). Here R0 = F^2 (the true noise), theta0 =
 # 1e-3 (a plain Kalman predictor), only the three linear current components are estimated (the
 # angular current is zero by construction, eq 16: q_k[3:] = 0 and P0's angular entries are 0),
 # with a random walk of 1001 * 24 * 4e-10 = 9.6e-6 (m/s)^2 per step. The ESKF propagates with

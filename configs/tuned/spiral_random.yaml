@@ -3,12 +3,13 @@
 # (the paper's cost uses the realised noise n(k), an oracle: PAPER_NOTES 11).
 # Extends the literal scenario ../spiral_random.yaml. Bounds and plant stay literal.
 # Why: R0 = 9e-4 against noise std 0.2-0.4 and a current random walk of 2.4e4 per step make the
-# literal filter diverge at t = 8.5 s (PAPER_NOTES 8). Here R0 = F^2 (the true noise), theta0 =
+# literal filter diverge (estimate 1 km off by t = 5.5 s; PAPER_NOTES 8). Here R0 = F^2 (the true noise), theta0 =
 # 1e-3 (a plain Kalman predictor), only the three linear current components are estimated (the
 # angular current is zero by construction, eq 16: q_k[3:] = 0 and P0's angular entries are 0),
 # with a random walk of 1001 * 24 * 4e-10 = 9.6e-6 (m/s)^2 per step. The ESKF propagates with
-# the Jacobian of eq 21 (estimator.linearisation: jacobian, not in the paper): with eq 33's
-# coefficient matrix 2 of 3 seeds diverge. The controller is gentler on position (Q_u = 10 on
+# the Jacobian of eq 21 (estimator.linearisation: jacobian, not in the paper), as in the
+# constant-current file, where eq 33's coefficient matrix diverges on 2 of 3 seeds (here it
+# does not: docs/tuned.md). The controller is gentler on position (Q_u = 10 on
 # forces) and strong on attitude (the 0.2-0.4 rad attitude noise is the limiting factor).
 # Measured numbers: docs/tuned.md.
 extends: ../spiral_random.yaml
@@ -22,7 +23,8 @@ provenance:
     estimator.R0 9e-4 -> F^2 = [0.16,0.09,0.09,0.04,0.16,0.09] (the true noise), theta0 1e-6 ->
     1e-3, q_k 1e-3 -> [4e-10,4e-10,4e-10,0,0,0] (linear current only, random walk 9.6e-6 instead
     of 2.4e4 per step, PAPER_NOTES 8), Q2 9e-4 -> 1e-6, linearisation coefficient -> jacobian
-    (EKF form; eq 33's coefficient matrix diverges on 2 of 3 seeds). Bounds and P0 are literal.
+    (EKF form, as for the constant current, where eq 33's coefficient matrix diverges on 2 of
+    3 seeds). Bounds and P0 are literal.
 mpc:
   Q_y: [1.0e+5, 1.0e+5, 1.0e+5, 1.0e+8, 1.0e+8, 1.0e+8]   # paper: I
   Q_u: [10, 10, 10, 0.1, 0.1, 0.1]                        # paper: I
