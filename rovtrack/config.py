@@ -155,19 +155,7 @@ class ConfigError(ValueError):
 
 def _allowed_keys(loc: tuple[Any, ...]) -> list[str] | None:
     """Field names of the model reached by ``loc`` (for 'unknown key' messages)."""
-    model: Any = Scenario
-    for part in loc:
-        if isinstance(part, int):
-            continue
-        fields = getattr(model, "model_fields", None)
-        if fields is not None and part in fields:
-            # a model, or a union of models that the next part (its tag) resolves
-            model = fields[part].annotation
-        else:  # a union tag, e.g. ('current', 'constant', ...)
-            model = _model_of(model, part)
-        if model is None:
-            return None
-    model = _model_of(model, None)
+    model = _model_of(_resolve(loc)[1], None)
     fields = getattr(model, "model_fields", None)
     return sorted(fields) if fields else None
 
@@ -189,11 +177,12 @@ def _model_of(ann: Any, tag: str | None) -> Any:
     return None
 
 
-def _display_path(loc: tuple[Any, ...]) -> str:
-    """Dotted field path of a pydantic error location, without the union tags pydantic
-    inserts (``current.constant.velocity`` -> ``current.velocity``)."""
+def _resolve(loc: tuple[Any, ...]) -> tuple[str, Any]:
+    """Walk a pydantic error location through the Scenario model: the dotted field path
+    without the union tags pydantic inserts (``current.constant.velocity`` ->
+    ``current.velocity``) and the node reached (a model, a union of models, or None)."""
     parts: list[str] = []
-    node: Any = Scenario  # a model class, a union annotation of models, or None
+    node: Any = Scenario
     for part in loc:
         if isinstance(part, str) and node is not None:
             is_model = isinstance(node, type) and issubclass(node, BaseModel)
@@ -210,14 +199,14 @@ def _display_path(loc: tuple[Any, ...]) -> str:
             else:
                 node = None
         parts.append(str(part))
-    return ".".join(parts) or "<root>"
+    return ".".join(parts) or "<root>", node
 
 
 def format_errors(err: ValidationError) -> list[str]:
     out = []
     for e in err.errors():
         loc = tuple(e["loc"])
-        path = _display_path(loc)
+        path = _resolve(loc)[0]
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
             allowed = _allowed_keys(loc[:-1])
