@@ -164,6 +164,19 @@ class Eskf:
         self.Ad[:12, 12:] = E
         self.Bd[:12] = B
 
+    def _gain(self) -> tuple[Array, Array]:
+        """``(K_d P, L^T)`` with ``L^T = S^-1 K_d P``, ``S = K_d P K_d^T + R0/(1+theta0)``."""
+        P = self.P
+        Pr = P[:6, :]  # K_d P
+        S = np.add(P[:6, :6], self._R, out=self._S)  # symmetric
+        _, Lt, info = dposv(S.T, Pr, overwrite_a=True)  # S^-1 K_d P = L^T (S.T: Fortran, no copy)
+        if info != 0:  # S not positive definite (never with R0 > 0): general solve
+            try:
+                Lt = np.linalg.solve(P[:6, :6] + self._R, Pr)
+            except np.linalg.LinAlgError:  # P no longer finite: a NaN estimate ends the run
+                Lt = np.full_like(Pr, np.nan)
+        return Pr, Lt
+
     def step(self, y: Array, u: Array, w: Array | None = None) -> None:
         """One predictor step with the current ``A_d``/``B_d`` (eqs 29-32).
 
@@ -180,14 +193,7 @@ class Eskf:
         rows of ``P``, so ``L^T`` is one 6x6 Cholesky solve (LAPACK ``dposv``).
         """
         P, Ad = self.P, self.Ad
-        Pr = P[:6, :]  # K_d P
-        S = np.add(P[:6, :6], self._R, out=self._S)  # K_d P K_d^T + R0/(1+theta0), symmetric
-        _, Lt, info = dposv(S.T, Pr, overwrite_a=True)  # S^-1 K_d P = L^T (S.T: Fortran, no copy)
-        if info != 0:  # S not positive definite (never with R0 > 0): general solve
-            try:
-                Lt = np.linalg.solve(P[:6, :6] + self._R, Pr)
-            except np.linalg.LinAlgError:  # P no longer finite: a NaN estimate ends the run
-                Lt = np.full_like(Pr, np.nan)
+        Pr, Lt = self._gain()
         innov = np.subtract(y, self.z[:6], out=self._innov)
         zc = np.dot(innov, Lt, out=self._zc)
         zc += self.z  # z + L innov
@@ -247,14 +253,7 @@ class Eskf:
         differences).
         """
         P = self.P
-        Pr = P[:6, :]
-        S = P[:6, :6] + self._R
-        _, Lt, info = dposv(S, Pr)
-        if info != 0:
-            try:
-                Lt = np.linalg.solve(S, Pr)
-            except np.linalg.LinAlgError:  # P no longer finite: a NaN estimate ends the run
-                Lt = np.full_like(Pr, np.nan)
+        Pr, Lt = self._gain()
         zc = self.z + (y - self.z[:6]) @ Lt
         if self._dm is None:
             self._dm = DiscreteModel(model.model, model.dt)
