@@ -327,11 +327,8 @@ def parse_override(text: str) -> tuple[list[str], Any]:
         value = yaml.safe_load(raw)
     except yaml.YAMLError as exc:
         raise ConfigError("--set", [f"{key}: value is not valid YAML: {exc}"]) from None
-    if isinstance(value, str):  # YAML 1.1 reads '1e4' as a string; a number was meant
-        try:
-            value = float(value)
-        except ValueError:
-            pass
+    # YAML 1.1 reads '1e4' as a string: float fields parse it, and the vector types
+    # (rovtrack._types) broadcast it, as for the same text in a file
     return key.strip().split("."), value
 
 

@@ -445,3 +445,11 @@ def test_readme_config_reference_is_current() -> None:
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert config_reference() in readme
+
+
+def test_override_numbers_in_yaml_1_1_exponent_form(tmp_path: Path) -> None:
+    """'1e4' is a string in YAML 1.1: float fields and vectors still read it as a number, and
+    a text field keeps it as text."""
+    f = _write(tmp_path / "s.yaml", BASE)
+    s = load_scenario(f, ["mpc.Q_y=1e4", "sim.duration=1e1", "description=1e4"])
+    assert s.mpc.Q_y == [1e4] * 6 and s.sim.duration == 10.0 and s.description == "1e4"
