@@ -18,24 +18,22 @@ The source digest, rather than the git commit alone, also catches uncommitted ed
 ignores commits that touch only docs or the report; the git commit is recorded in
 ``run.json`` (and in ``log.h5``) for provenance.
 
-**Parallelism.** A ``concurrent.futures.ProcessPoolExecutor`` with one worker per core
-(``jobs``), each limited to one BLAS/OpenMP thread (threadpoolctl), so workers do not
+**Parallelism.** The sweep engine's local process pool (``executors.open_executor``) with one
+worker per core (``jobs``), each limited to one BLAS/OpenMP thread, so workers do not
 oversubscribe the cores.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from rovtrack import __version__
 from rovtrack.config import ConfigError, load_scenario
-from rovtrack.executors import limit_threads
+from rovtrack.executors import ExecutorKind, default_workers, open_executor
 from rovtrack.log import atomic_write
 from rovtrack.provenance import code_version, run_key
 
@@ -110,6 +108,10 @@ def _write_run_file(out_dir: Path, record: dict[str, object]) -> None:
         tmp.write_text(json.dumps(record, indent=2))
 
 
+def _run_job_task(task: tuple[Job, Path, str]) -> JobResult:
+    return _run_job(*task)
+
+
 def _run_job(job: Job, out_dir: Path, key: str) -> JobResult:
     """Worker: simulate one job; never raises (the error becomes a failed result)."""
     from rovtrack.provenance import git_commit
@@ -164,17 +166,14 @@ def reproduce(
             todo.append((job, out_dir, key))
     if not todo:
         return done
-    workers = max(1, min(n_workers or os.cpu_count() or 1, len(todo)))
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-    with ProcessPoolExecutor(max_workers=workers, initializer=limit_threads) as pool:
-        futures = {pool.submit(_run_job, job, out, key): job for job, out, key in todo}
-        for fut in as_completed(futures):
-            try:
-                report(fut.result())
-            except Exception as exc:  # e.g. a worker killed (BrokenProcessPool)
-                msg = f"worker failed: {type(exc).__name__}: {exc}"
-                report(JobResult(futures[fut].name, "failed", message=msg))
+    workers = max(1, min(n_workers or default_workers(), len(todo)))
+    with open_executor(ExecutorKind.local, workers) as pool:  # the sweep engine's process pool
+        for i, outcome in pool.imap_unordered(_run_job_task, todo):
+            if isinstance(outcome, BaseException):  # e.g. a worker killed (BrokenProcessPool)
+                msg = f"worker failed: {type(outcome).__name__}: {outcome}"
+                report(JobResult(todo[i][0].name, "failed", message=msg))
+            else:
+                report(outcome)
     return done
 
 
