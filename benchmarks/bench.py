@@ -33,9 +33,9 @@ sys.path.insert(0, str(ROOT))
 
 from rovtrack import __version__  # noqa: E402
 from rovtrack.config import Scenario, load_scenario  # noqa: E402
-from rovtrack.mpc import AUTO_SPARSE_HORIZON, CondensedMpc, Formulation  # noqa: E402
-from rovtrack.mpc_sparse import SparseMpc  # noqa: E402
-from rovtrack.simulate import build, run  # noqa: E402
+from rovtrack.control.mpc.condensed import AUTO_SPARSE_HORIZON, CondensedMpc, Formulation  # noqa: E402
+from rovtrack.control.mpc.sparse import SparseMpc  # noqa: E402
+from rovtrack.sim.loop import build, run  # noqa: E402
 
 SPIRAL = ROOT / "configs" / "spiral_random_clean.yaml"
 
@@ -411,13 +411,13 @@ def bench_throughput(rep: Report, n_runs: int, workers: int) -> None:
     rep.add(sec, "1 process, in this process", f"{60 / serial:,.0f} runs/min")
     how = "concurrent.futures.ProcessPoolExecutor"
     try:
-        from rovtrack.executors import ExecutorKind
-        from rovtrack.sweep import monte_carlo_plan, run_sweep
+        from rovtrack.experiment.executors import ExecutorKind
+        from rovtrack.experiment.sweep import monte_carlo_plan, run_sweep
     except ImportError:
         run_sweep = None  # type: ignore[assignment]
     wall = math.nan
     if run_sweep is not None:
-        how = "rovtrack.sweep.run_sweep, local executor"
+        how = "rovtrack.experiment.sweep.run_sweep, local executor"
         try:
             plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
             with tempfile.TemporaryDirectory() as tmp:
@@ -427,7 +427,7 @@ def bench_throughput(rep: Report, n_runs: int, workers: int) -> None:
             if result.n_error:
                 raise RuntimeError(f"{result.n_error} points raised")
         except Exception as exc:  # the sweep engine changed or failed: plain process pool
-            how = f"ProcessPoolExecutor (rovtrack.sweep failed: {type(exc).__name__}: {exc})"
+            how = f"ProcessPoolExecutor (rovtrack.experiment.sweep failed: {type(exc).__name__}: {exc})"
             wall = math.nan
     if not math.isfinite(wall):
         t0 = time.perf_counter()

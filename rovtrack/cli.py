@@ -17,7 +17,7 @@ from rich.table import Table
 
 from rovtrack import __version__
 from rovtrack.config import ConfigError, load_scenario
-from rovtrack.executors import ExecutorKind
+from rovtrack.experiment.executors import ExecutorKind
 
 app = typer.Typer(
     add_completion=False,
@@ -96,7 +96,7 @@ def run_cmd(
     ] = None,
 ) -> None:
     """Run one scenario: writes log.h5 and metrics.csv, prints a summary."""
-    from rovtrack.runner import run_to_dir
+    from rovtrack.experiment.runner import run_to_dir
 
     if seeds is not None:
         _monte_carlo(config, seeds, set_ or [], out, workers, quiet)
@@ -127,8 +127,8 @@ def plot(
     out: Annotated[Path | None, typer.Option(help="output folder (default: the run folder)")] = None,
 ) -> None:
     """Draw one run (path, errors, attitude, current estimate, forces) into run.png/.pdf."""
-    from rovtrack.log import read_h5
-    from rovtrack.plots import plot_run
+    from rovtrack.experiment.plots import plot_run
+    from rovtrack.sim.log import read_h5
 
     path = run / "log.h5" if run.is_dir() else run
     try:
@@ -162,13 +162,13 @@ def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> N
     console.print(t)
 
 
-# --- sweeps and Monte Carlo (rovtrack.sweep) ---------------------------------------------
+# --- sweeps and Monte Carlo (rovtrack.experiment.sweep) ---------------------------------------------
 
 
 def _monte_carlo(
     config: Path, seeds: str, set_: list[str], out: Path | None, workers: int | None, quiet: bool
 ) -> None:
-    from rovtrack import sweep
+    from rovtrack.experiment import sweep
 
     try:
         plan = sweep.monte_carlo_plan(config, sweep.parse_seeds(seeds), set_)
@@ -204,7 +204,7 @@ def sweep_cmd(
 
     Exit code 1 if any point raised (recorded in its row; re-running retries it).
     """
-    from rovtrack import sweep
+    from rovtrack.experiment import sweep
 
     if scheduler is not None and executor is not ExecutorKind.dask:
         err_console.print("[red]error:[/red] --scheduler needs --executor dask", highlight=False)
@@ -230,7 +230,7 @@ def sweep_cmd(
 
 
 def _sweep_summary(result: object, names: tuple[str, ...]) -> None:
-    from rovtrack.sweep import SweepResult
+    from rovtrack.experiment.sweep import SweepResult
 
     assert isinstance(result, SweepResult)
     s = result.summary
@@ -271,10 +271,10 @@ def reproduce_cmd(
     """Run the 12 paper scenarios + 6 honest variants (+ the 12 tuned scenarios as
     tuned_<stem>) in parallel (unchanged ones are skipped), then build the report. Exit 1 if
     a run failed."""
-    from rovtrack.reproduce import paper_jobs, reproduce, tuned_jobs
+    from rovtrack.study.reproduce import paper_jobs, reproduce, tuned_jobs
 
     def show(r: object) -> None:
-        from rovtrack.reproduce import JobResult
+        from rovtrack.study.reproduce import JobResult
 
         assert isinstance(r, JobResult)
         extra = f", diverged at t = {r.diverged_time:g} s" if r.diverged_time is not None else ""
@@ -312,7 +312,7 @@ def report_cmd(
 
 
 def _build_report(results: Path, out: Path | None, configs: Path) -> bool:
-    from rovtrack.report import build
+    from rovtrack.study.report import build
 
     try:
         res = build(results, out, configs)

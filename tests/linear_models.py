@@ -1,5 +1,5 @@
 """Linear prediction models shared by the MPC tests: arbitrary ``A, B, E, e0`` with the
-interface of :class:`rovtrack.discrete.DiscreteModel`, and the vehicle's own model at a
+interface of :class:`rovtrack.model.discrete.DiscreteModel`, and the vehicle's own model at a
 random operating point."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rovtrack.discrete import DiscreteModel
-from rovtrack.vehicle import RovModel, RovParams
+from rovtrack.model.discrete import DiscreteModel
+from rovtrack.model.vehicle import RovModel, RovParams
 
 
 @dataclass

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rovtrack.allocation import (
+from rovtrack.model.allocation import (
     AllocationConfig,
     PseudoInverseAllocator,
     thrust_matrix,

@@ -17,8 +17,8 @@ from typer.testing import CliRunner
 import rovtrack
 from rovtrack.cli import app
 from rovtrack.config import scenario_from_dict
-from rovtrack.log import SCHEMA_VERSION
-from rovtrack.metrics import COLUMNS
+from rovtrack.sim.log import SCHEMA_VERSION
+from rovtrack.sim.metrics import COLUMNS
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 CLEAN = CONFIGS / "spiral_random_clean.yaml"

@@ -11,8 +11,8 @@ from typer.testing import CliRunner
 
 from rovtrack.cli import app
 from rovtrack.config import load_scenario
-from rovtrack.log import read_h5
-from rovtrack.simulate import build, run
+from rovtrack.sim.log import read_h5
+from rovtrack.sim.loop import build, run
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 NOISY = CONFIGS / "spiral_random.yaml"
@@ -93,7 +93,7 @@ def test_random_current_resampled_every_step() -> None:
 
 
 def test_gauss_markov_current_statistics() -> None:
-    from rovtrack.currents import GaussMarkovCurrent
+    from rovtrack.model.currents import GaussMarkovCurrent
 
     cur = GaussMarkovCurrent(sigma=[0.2, 0.3, 0.1], time_constant=5.0, mean=[0.1, 0, 0])
     c = cur.series(100_000, 0.5, np.random.default_rng(1))

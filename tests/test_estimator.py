@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from rovtrack.discrete import DiscreteModel
-from rovtrack.estimator import Eskf, EskfConfig, IdealEstimator
-from rovtrack.vehicle import RovModel, RovParams
+from rovtrack.estimation.eskf import Eskf, EskfConfig, IdealEstimator
+from rovtrack.model.discrete import DiscreteModel
+from rovtrack.model.vehicle import RovModel, RovParams
 
 
 def _spd(rng: np.random.Generator, n: int, scale: float, floor: float) -> np.ndarray:

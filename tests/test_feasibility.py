@@ -1,4 +1,4 @@
-"""rovtrack.feasibility against closed forms of the inverse dynamics (eq 5, zero attitude)."""
+"""rovtrack.study.feasibility against closed forms of the inverse dynamics (eq 5, zero attitude)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rovtrack import feasibility
 from rovtrack.config import load_scenario
-from rovtrack.vehicle import RovModel, RovParams
+from rovtrack.model.vehicle import RovModel, RovParams
+from rovtrack.study import feasibility
 
 ROOT = Path(__file__).resolve().parents[1]
 P = RovParams()

@@ -58,9 +58,9 @@ def test_literal_noisy_spiral_diverges() -> None:
     Checked loosely: the exact step moves with solver round-off (its last QPs hit the
     iteration limit), so it is not part of the golden values.
     """
-    from rovtrack import metrics
     from rovtrack.config import load_scenario
-    from rovtrack.simulate import run
+    from rovtrack.sim import metrics
+    from rovtrack.sim.loop import run
 
     s = load_scenario(regen.ROOT / "configs/spiral_random.yaml", ["sim.duration=20"])
     m = metrics.compute(run(s), s.metrics.t_start)

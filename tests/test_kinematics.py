@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rovtrack.kinematics import (
+from rovtrack.model.kinematics import (
     J,
     J_inv,
     KinematicSingularityError,

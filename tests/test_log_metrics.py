@@ -12,9 +12,9 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from rovtrack import metrics
 from rovtrack.cli import app
-from rovtrack.log import SimLog, read_h5, write_h5
+from rovtrack.sim import metrics
+from rovtrack.sim.log import SimLog, read_h5, write_h5
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -162,7 +162,7 @@ def test_diverged_run_is_logged_truncated_and_measured(tmp_path: Path) -> None:
 # --- log semantics: replaying the logged loop ------------------------------------------------
 def _short_loop(*overrides: str):
     from rovtrack.config import load_scenario
-    from rovtrack.simulate import build, run_loop
+    from rovtrack.sim.loop import build, run_loop
 
     s = load_scenario(CONFIGS / "spiral_random.yaml", ["sim.duration=4", *overrides])
     loop = build(s)
@@ -171,9 +171,9 @@ def _short_loop(*overrides: str):
 
 
 def test_replay_plant_and_sensor() -> None:
-    from rovtrack.allocation import PseudoInverseAllocator
-    from rovtrack.plant import Plant
-    from rovtrack.vehicle import RovModel
+    from rovtrack.model.allocation import PseudoInverseAllocator
+    from rovtrack.model.plant import Plant
+    from rovtrack.model.vehicle import RovModel
 
     s, noise, log = _short_loop()
     plant = Plant(RovModel(s.vehicle), s.sim.dt, s.plant.integrator, s.plant.substeps,
@@ -191,9 +191,9 @@ def test_replay_plant_and_sensor() -> None:
 
 
 def test_replay_estimator() -> None:
-    from rovtrack.discrete import DiscreteModel
-    from rovtrack.estimator import Eskf
-    from rovtrack.vehicle import RovModel
+    from rovtrack.estimation.eskf import Eskf
+    from rovtrack.model.discrete import DiscreteModel
+    from rovtrack.model.vehicle import RovModel
 
     s, _, log = _short_loop()
     dm = DiscreteModel(RovModel(s.vehicle, restoring=s.plant.restoring), s.sim.dt)
@@ -209,9 +209,9 @@ def test_replay_estimator() -> None:
 
 
 def test_replay_controller() -> None:
-    from rovtrack.discrete import DiscreteModel
-    from rovtrack.mpc import QP_SOLVED, CondensedMpc
-    from rovtrack.vehicle import RovModel
+    from rovtrack.control.mpc.condensed import QP_SOLVED, CondensedMpc
+    from rovtrack.model.discrete import DiscreteModel
+    from rovtrack.model.vehicle import RovModel
 
     s, _, log = _short_loop("mpc.noise_in_cost=false")
     dm = DiscreteModel(RovModel(s.vehicle, restoring=s.plant.restoring), s.sim.dt)
@@ -251,14 +251,14 @@ def test_noise_in_cost_changes_only_noisy_runs() -> None:
 # --- divergence paths end the run cleanly, with the log up to that point -------------------
 def _loop(*overrides: str):
     from rovtrack.config import load_scenario
-    from rovtrack.simulate import build
+    from rovtrack.sim.loop import build
 
     s = load_scenario(CONFIGS / "spiral_random_clean.yaml", ["sim.duration=5", *overrides])
     return build(s)
 
 
 def test_non_finite_estimate_diverges() -> None:
-    from rovtrack.simulate import run_loop
+    from rovtrack.sim.loop import run_loop
 
     loop = _loop("noise.F=0.1")
     loop.noise[3] = np.nan  # y(3) is NaN, so the estimate for step 4 is too
@@ -271,7 +271,7 @@ def test_non_finite_estimate_diverges() -> None:
 
 
 def test_non_finite_state_diverges() -> None:
-    from rovtrack.simulate import run_loop
+    from rovtrack.sim.loop import run_loop
 
     loop = _loop()
     loop.current[2] = np.inf
@@ -305,8 +305,8 @@ def test_unforeseen_numerical_failure_is_recorded_not_raised(
     """An exception inside a step (here the QP solve raising at step 3) ends the run as
     diverged with the reason logged; the log up to that step and the metrics are written."""
     from rovtrack.config import load_scenario
-    from rovtrack.mpc import CondensedMpc
-    from rovtrack.runner import run_to_dir
+    from rovtrack.control.mpc.condensed import CondensedMpc
+    from rovtrack.experiment.runner import run_to_dir
 
     calls = {"n": 0}
     real_solve = CondensedMpc.solve
@@ -334,7 +334,7 @@ def test_results_honour_the_umask(tmp_path: Path) -> None:
     import os
     import stat
 
-    from rovtrack.log import _umask, atomic_write
+    from rovtrack.sim.log import _umask, atomic_write
 
     with atomic_write(tmp_path / "x.txt") as tmp:
         tmp.write_text("x")

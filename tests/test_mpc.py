@@ -13,11 +13,11 @@ import piqp
 import pytest
 import scipy.sparse as sp
 
-from rovtrack.discrete import DiscreteModel
-from rovtrack.kinematics import J, Rzyx
-from rovtrack.mpc import QP_MAX_ITER, QP_SOLVED, CondensedMpc, MpcConfig
-from rovtrack.plant import Integrator, Plant
-from rovtrack.vehicle import DynamicsForm, RovModel, RovParams
+from rovtrack.control.mpc.condensed import QP_MAX_ITER, QP_SOLVED, CondensedMpc, MpcConfig
+from rovtrack.model.discrete import DiscreteModel
+from rovtrack.model.kinematics import J, Rzyx
+from rovtrack.model.plant import Integrator, Plant
+from rovtrack.model.vehicle import DynamicsForm, RovModel, RovParams
 from tests.linear_models import random_model, real_model
 
 K = np.hstack([np.eye(6), np.zeros((6, 6))])

@@ -10,7 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from rovtrack.config import load_scenario
-from rovtrack.mpc import (
+from rovtrack.control.mpc.condensed import (
     AUTO_SPARSE_HORIZON,
     QP_SOLVED,
     CondensedMpc,
@@ -18,8 +18,8 @@ from rovtrack.mpc import (
     MpcConfig,
     make_mpc,
 )
-from rovtrack.mpc_sparse import SparseMpc
-from rovtrack.simulate import run
+from rovtrack.control.mpc.sparse import SparseMpc
+from rovtrack.sim.loop import run
 from tests.linear_models import LinModel, random_model, real_model
 
 BIG = [1e9] * 6
@@ -210,7 +210,7 @@ def test_sparse_cost_scaled_fallback_on_tuned_weights() -> None:
     iteration limit on some steps; the cost-scaled retry solves them, and every step's
     increments equal the condensed QP's on the same data."""
     from rovtrack.config import load_scenario
-    from rovtrack.simulate import build, run
+    from rovtrack.sim.loop import build, run
 
     cfg = Path(__file__).resolve().parents[1] / "configs" / "tuned" / "spiral_constant_clean.yaml"
     s = load_scenario(cfg, ["sim.duration=30", "mpc.horizon=30", "mpc.formulation=condensed"])

@@ -1,4 +1,4 @@
-"""rovtrack.report and rovtrack.reproduce on short runs in a temporary folder.
+"""rovtrack.study.report and rovtrack.study.reproduce on short runs in a temporary folder.
 
 All 18 runs (12 paper scenarios + 6 honest variants) are made once per module with
 ``sim.duration=10`` (the literal noisy runs still diverge inside that window).
@@ -15,9 +15,9 @@ import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
-from rovtrack import report
 from rovtrack.cli import app
-from rovtrack.reproduce import Job, paper_jobs, reproduce
+from rovtrack.study import report
+from rovtrack.study.reproduce import Job, paper_jobs, reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

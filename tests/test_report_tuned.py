@@ -15,12 +15,12 @@ import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
-from rovtrack import report
 from rovtrack.cli import app
 from rovtrack.config import load_scenario
-from rovtrack.log import read_h5
-from rovtrack.metrics import compute
-from rovtrack.reproduce import Job, reproduce, tuned_jobs
+from rovtrack.sim.log import read_h5
+from rovtrack.sim.metrics import compute
+from rovtrack.study import report
+from rovtrack.study.reproduce import Job, reproduce, tuned_jobs
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

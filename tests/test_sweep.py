@@ -13,11 +13,12 @@ import yaml
 from scipy import stats
 from typer.testing import CliRunner
 
-from rovtrack import metrics, sweep
 from rovtrack.cli import app
 from rovtrack.config import ConfigError, load_scenario
-from rovtrack.executors import ExecutorKind
-from rovtrack.simulate import run
+from rovtrack.experiment import sweep
+from rovtrack.experiment.executors import ExecutorKind
+from rovtrack.sim import metrics
+from rovtrack.sim.loop import run
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "configs" / "spiral_random.yaml"
@@ -244,7 +245,7 @@ def test_diverged_and_raising_points_are_recorded(base, tmp_path, monkeypatch):
     def boom(scenario):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr("rovtrack.simulate.run", boom)
+    monkeypatch.setattr("rovtrack.sim.loop.run", boom)
     rec = sweep.run_point(sweep.PointTask("k", p.points[0].scenario))
     assert rec["status"] == "error" and "RuntimeError: boom" in rec["error"]
     assert rec["metrics"] == {}

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from rovtrack.config import load_scenario
-from rovtrack.discrete import DiscreteModel
-from rovtrack.estimator import Eskf, EskfConfig
-from rovtrack.kinematics import J
-from rovtrack.vehicle import RovModel, RovParams
+from rovtrack.estimation.eskf import Eskf, EskfConfig
+from rovtrack.model.discrete import DiscreteModel
+from rovtrack.model.kinematics import J
+from rovtrack.model.vehicle import RovModel, RovParams
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -116,8 +116,8 @@ def test_tuned_scenarios_load_and_say_what_changed() -> None:
 def test_euler_jacobian_equals_central_differences(restoring: bool) -> None:
     """The analytic Jacobian of eq 21's Euler step (EKF form) against central differences of
     the step itself, built from DiscreteModel (A x + E d + e0), on random states."""
-    from rovtrack.discrete import DiscreteModel, euler_jacobian
-    from rovtrack.vehicle import RovModel, RovParams
+    from rovtrack.model.discrete import DiscreteModel, euler_jacobian
+    from rovtrack.model.vehicle import RovModel, RovParams
 
     rng = np.random.default_rng(7)
     model = RovModel(RovParams(), restoring=restoring)

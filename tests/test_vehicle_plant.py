@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from rovtrack.plant import Integrator, Plant
-from rovtrack.vehicle import DynamicsForm, RovModel, RovParams
+from rovtrack.model.plant import Integrator, Plant
+from rovtrack.model.vehicle import DynamicsForm, RovModel, RovParams
 
 
 def _S(a: np.ndarray) -> np.ndarray:
@@ -178,7 +178,7 @@ def test_restoring_general_cb_matches_fossen_vector_form(rng: np.random.Generato
     # g(eta) moment = -r_b x f_B with f_B = R^T [0, 0, -B] (W = B, CG at origin)
     p = RovParams(x_b=0.1, y_b=-0.05, z_b=-0.39)
     model = RovModel(p, restoring=True)
-    from rovtrack.kinematics import Rzyx
+    from rovtrack.model.kinematics import Rzyx
 
     B = p.m * p.g
     r_b = np.array([p.x_b, p.y_b, p.z_b])
@@ -277,7 +277,7 @@ def test_plant_zero_order_hold_constant_force() -> None:
 # --- plant: constant current drift ----------------------------------------------------------
 @pytest.mark.parametrize("form", list(DynamicsForm))
 def test_constant_current_drifts_vehicle(form: DynamicsForm) -> None:
-    from rovtrack.kinematics import Rzyx
+    from rovtrack.model.kinematics import Rzyx
 
     model = RovModel(RovParams())
     dt = 0.5

@@ -2,7 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python tools/tuned_table.py > /tmp/tuned.md
 
-Metrics from ``rovtrack.metrics.compute``: after the transient (t >= 30 s) and over the whole
+Metrics from ``rovtrack.sim.metrics.compute``: after the transient (t >= 30 s) and over the whole
 run; "mean (min-max)" over the seeds, a single number when they agree to 3 digits. A run that
 did not diverge but whose attitude error RMS after 30 s exceeds 1 rad is marked "attitude lost".
 """
@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rovtrack import metrics
 from rovtrack.config import load_scenario
-from rovtrack.simulate import run
+from rovtrack.sim import metrics
+from rovtrack.sim.loop import run
 
 TUNED = Path(__file__).resolve().parents[1] / "configs" / "tuned"
 ORDER = [f"{t}_{c}{n}" for t in ("spiral", "sine") for c in ("none", "constant", "random")

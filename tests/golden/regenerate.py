@@ -45,9 +45,9 @@ ATOL = 1e-9  # m, rad, N: far below anything physical, far above round-off of eq
 
 def compute(name: str) -> dict[str, Any]:
     """Metrics of one case (the run itself, no files)."""
-    from rovtrack import metrics
     from rovtrack.config import load_scenario
-    from rovtrack.simulate import run
+    from rovtrack.sim import metrics
+    from rovtrack.sim.loop import run
 
     _, config, overrides = next(c for c in CASES if c[0] == name)
     scenario = load_scenario(ROOT / config, list(overrides))
@@ -59,7 +59,7 @@ def compute(name: str) -> dict[str, Any]:
 
 def main() -> int:
     from rovtrack import __version__
-    from rovtrack.provenance import git_commit
+    from rovtrack.experiment.provenance import git_commit
 
     data = {
         "regenerate": "make golden  (or .venv/bin/python tests/golden/regenerate.py)",

@@ -26,7 +26,7 @@ def versions() -> dict[str, str]:
 @functools.cache
 def git_commit() -> str:
     """``HEAD`` of the source tree this package runs from, ``+dirty`` if modified."""
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the package rovtrack/
     try:
         sha = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
@@ -42,12 +42,10 @@ def git_commit() -> str:
         return "unknown"
 
 
-#: modules that only read, present or schedule results: editing them never changes a run,
+#: modules (paths relative to the package, prefixes) that only read, present or schedule results: editing them never changes a run,
 #: so they are left out of :func:`source_digest`
-NOT_SIMULATION = frozenset(
-    {"cli.py", "report.py", "reproduce.py", "feasibility.py", "sweep.py", "executors.py",
-     "plots.py"}
-)
+NOT_SIMULATION = ("cli.py", "study/", "experiment/sweep", "experiment/executors.py",
+                  "experiment/plots.py")
 
 
 @functools.cache
@@ -58,9 +56,9 @@ def source_digest() -> str:
     only touches docs or the report.
     """
     h = hashlib.sha256()
-    pkg = Path(__file__).resolve().parent
+    pkg = Path(__file__).resolve().parents[1]
     for path in sorted(pkg.rglob("*.py")):
-        if path.parent == pkg and path.name in NOT_SIMULATION:
+        if path.relative_to(pkg).as_posix().startswith(NOT_SIMULATION):
             continue
         h.update(f"{path.relative_to(pkg)}\0".encode() + path.read_bytes() + b"\0")
     return h.hexdigest()

@@ -20,14 +20,14 @@ import yaml
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from rovtrack._types import STRICT, StrictInt, Vec6
-from rovtrack.allocation import AllocationConfig
-from rovtrack.currents import CurrentConfig, NoCurrent
-from rovtrack.estimator import EskfConfig, EstimatorConfig
-from rovtrack.mpc import MpcConfig
-from rovtrack.plant import Integrator
-from rovtrack.sensors import NoiseConfig
-from rovtrack.trajectories import TrajectoryConfig
-from rovtrack.vehicle import DynamicsForm, RovParams
+from rovtrack.control.mpc.condensed import MpcConfig
+from rovtrack.estimation.eskf import EskfConfig, EstimatorConfig
+from rovtrack.model.allocation import AllocationConfig
+from rovtrack.model.currents import CurrentConfig, NoCurrent
+from rovtrack.model.plant import Integrator
+from rovtrack.model.sensors import NoiseConfig
+from rovtrack.model.trajectories import TrajectoryConfig
+from rovtrack.model.vehicle import DynamicsForm, RovParams
 
 # libyaml's C dumper/loader when PyYAML was built with it: the same YAML, several times faster
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
@@ -430,6 +430,3 @@ def config_reference() -> str:
     walk(Scenario, "")
     return "\n".join(rows)
 
-
-if __name__ == "__main__":  # pragma: no cover - `python -m rovtrack.config` prints the reference
-    print(config_reference())

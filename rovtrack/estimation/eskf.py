@@ -30,8 +30,8 @@ from pydantic import BaseModel, Field
 from scipy.linalg.lapack import dposv
 
 from rovtrack._types import STRICT, Array, NonNegVec6, NonNegVec18, PosVec6, arr
-from rovtrack.discrete import DiscreteModel, euler_jacobian
-from rovtrack.kinematics import KinematicSingularityError
+from rovtrack.model.discrete import DiscreteModel, euler_jacobian
+from rovtrack.model.kinematics import KinematicSingularityError
 
 _P0_DEFAULT = [0.09] * 3 + [0.04] * 3 + [0.01] * 6 + [0.09] * 3 + [0.0] * 3
 
@@ -249,7 +249,7 @@ class Eskf:
             z+ = f(zc) + B_d tau,    f(z) = [A(z) x + E(z) d + e0; d]    (eq 21 at zc)
             P+ = (1 + theta0) F (P - L K_d P) F^T + Q_w,    F = df/dz at zc
 
-        ``F`` from :func:`rovtrack.discrete.euler_jacobian` (analytic; tested against central
+        ``F`` from :func:`rovtrack.model.discrete.euler_jacobian` (analytic; tested against central
         differences).
         """
         P = self.P

@@ -1,7 +1,7 @@
 """The paper's simulation section from the run folders: Figures 4-13, Table 2, report.md.
 
 Reads ``<results>/<scenario>/log.h5`` and ``metrics.csv`` of the twelve paper scenarios and
-the six honest variants (see :mod:`rovtrack.reproduce`) and writes into ``<out>``:
+the six honest variants (see :mod:`rovtrack.study.reproduce`) and writes into ``<out>``:
 
 * ``figNN_<trajectory>_<what>_<noise>.png`` and ``.pdf``: Figures 4-13 (3D trajectories,
   position errors, desired forces of the 7 thrusters), plus ``fig_feasibility``;
@@ -45,12 +45,12 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
-from rovtrack import feasibility  # noqa: E402
 from rovtrack.config import ConfigError, Scenario, scenario_from_dict  # noqa: E402
-from rovtrack.log import SimLog, atomic_write, read_h5  # noqa: E402
-from rovtrack.metrics import compute as compute_metrics  # noqa: E402
-from rovtrack.metrics import write_csv  # noqa: E402
-from rovtrack.reproduce import CURRENTS, HONEST_SUFFIX, PAPER_SCENARIOS, TUNED_PREFIX  # noqa: E402
+from rovtrack.sim.log import SimLog, atomic_write, read_h5  # noqa: E402
+from rovtrack.sim.metrics import compute as compute_metrics  # noqa: E402
+from rovtrack.sim.metrics import write_csv  # noqa: E402
+from rovtrack.study import feasibility  # noqa: E402
+from rovtrack.study.reproduce import CURRENTS, HONEST_SUFFIX, PAPER_SCENARIOS, TUNED_PREFIX  # noqa: E402
 
 #: one feasibility case: (trajectory, current label, current [m/s] or None, result)
 Case = tuple[str, str, np.ndarray | None, feasibility.Feasibility]
@@ -746,7 +746,7 @@ def _tuned_section(
     )
     L.append(
         f"{len(tuned)} of {len(expected_tuned_runs())} tuned runs found, {n_div} diverged. "
-        "Metrics from each `log.h5` with `rovtrack.metrics.compute(log, t_start)`: over the "
+        "Metrics from each `log.h5` with `rovtrack.sim.metrics.compute(log, t_start)`: over the "
         f"whole run (t ≥ 0, the window of the paper tables above, including the 5 m / 8.7 m "
         f"initial offset) and after the transient (t ≥ {TUNED_WINDOW:g} s). *literal err_mean* "
         "is the paper-settings run of the same scenario (noisy: with n(k) in the MPC cost), "
@@ -964,7 +964,7 @@ def _choices(runs: dict[str, Run], paper_md: str) -> str:
 
 def _all_decisions() -> str:
     """Every decision of docs/paper.md (its sections from "Model" on, headings demoted)."""
-    path = Path(__file__).resolve().parents[1] / "docs" / "paper.md"
+    path = Path(__file__).resolve().parents[2] / "docs" / "paper.md"
     try:
         text = path.read_text()
     except OSError:
@@ -1092,7 +1092,7 @@ def build(
 
     if paper_md is None:
         candidates = [Path.cwd() / "docs" / "paper.md",
-                      Path(__file__).resolve().parents[1] / "docs" / "paper.md"]
+                      Path(__file__).resolve().parents[2] / "docs" / "paper.md"]
         paper_md = next((c for c in candidates if c.is_file()), candidates[0])
     link = Path(os.path.relpath(paper_md.resolve(), out.resolve())).as_posix()
     tuned_doc = Path(os.path.relpath(paper_md.resolve().with_name("tuned.md"), out.resolve())).as_posix()

@@ -1,6 +1,6 @@
 """The increment MPC of eqs 41-74 in its non-condensed form: the states are variables.
 
-The same QP as :class:`rovtrack.mpc.CondensedMpc` (same cost, bounds and frozen model), but
+The same QP as :class:`rovtrack.control.mpc.condensed.CondensedMpc` (same cost, bounds and frozen model), but
 instead of eliminating the states the dynamics are equality constraints. The variables are
 ordered stage by stage, ``w_i = [h_i (6), tau_i (6), x_{i+1} (12)]`` for ``i = 0..N-1``::
 
@@ -29,8 +29,8 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from rovtrack._types import Array, arr
-from rovtrack.discrete import DiscreteModel
-from rovtrack.mpc import QP_FAILED, MpcConfig, MpcResult, finish, piqp_settings
+from rovtrack.control.mpc.condensed import QP_FAILED, MpcConfig, MpcResult, finish, piqp_settings
+from rovtrack.model.discrete import DiscreteModel
 
 NX, NU = 12, 6
 STAGE = NU + NU + NX  # [h, tau, x] per stage

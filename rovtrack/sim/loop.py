@@ -26,17 +26,17 @@ import numpy as np
 
 from rovtrack import __version__
 from rovtrack._types import Array, arr
-from rovtrack.allocation import PseudoInverseAllocator
 from rovtrack.config import Scenario
-from rovtrack.discrete import DiscreteModel
-from rovtrack.estimator import Eskf, EskfConfig, Estimator, IdealEstimator
-from rovtrack.kinematics import COS_THETA_MIN, KinematicSingularityError
-from rovtrack.log import SimLog
-from rovtrack.mpc import Mpc, make_mpc
-from rovtrack.plant import Plant
-from rovtrack.provenance import git_commit, versions
-from rovtrack.sensors import Sensor
-from rovtrack.vehicle import RovModel
+from rovtrack.control.mpc.condensed import Mpc, make_mpc
+from rovtrack.estimation.eskf import Eskf, EskfConfig, Estimator, IdealEstimator
+from rovtrack.experiment.provenance import git_commit, versions
+from rovtrack.model.allocation import PseudoInverseAllocator
+from rovtrack.model.discrete import DiscreteModel
+from rovtrack.model.kinematics import COS_THETA_MIN, KinematicSingularityError
+from rovtrack.model.plant import Plant
+from rovtrack.model.sensors import Sensor
+from rovtrack.model.vehicle import RovModel
+from rovtrack.sim.log import SimLog
 
 
 @dataclass

@@ -33,9 +33,9 @@ from pathlib import Path
 
 from rovtrack import __version__
 from rovtrack.config import ConfigError, load_scenario
-from rovtrack.executors import ExecutorKind, default_workers, open_executor
-from rovtrack.log import atomic_write
-from rovtrack.provenance import code_version, run_key
+from rovtrack.experiment.executors import ExecutorKind, default_workers, open_executor
+from rovtrack.experiment.provenance import code_version, run_key
+from rovtrack.sim.log import atomic_write
 
 TRAJECTORIES = ("sine", "spiral")
 CURRENTS = ("none", "constant", "random")
@@ -114,8 +114,8 @@ def _run_job_task(task: tuple[Job, Path, str]) -> JobResult:
 
 def _run_job(job: Job, out_dir: Path, key: str) -> JobResult:
     """Worker: simulate one job; never raises (the error becomes a failed result)."""
-    from rovtrack.provenance import git_commit
-    from rovtrack.runner import run_to_dir
+    from rovtrack.experiment.provenance import git_commit
+    from rovtrack.experiment.runner import run_to_dir
 
     t0 = time.perf_counter()
     try:

@@ -24,7 +24,7 @@ Speed (benchmarks/README.md): for the vehicle's own model (``DiscreteModel``, ``
 QP data are built from 6x6 blocks and piqp solves over ``h_0..h_{N-2}`` only (``h_{N-1}``
 never reaches a predicted pose); the buffers grow like N^2 blocks, so this dense form is for
 short horizons: ``mpc.formulation: auto`` hands N >= ``AUTO_SPARSE_HORIZON`` to the sparse
-multistage QP of :mod:`rovtrack.mpc_sparse`.
+multistage QP of :mod:`rovtrack.control.mpc.sparse`.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from pydantic import BaseModel, Field, ValidationInfo, field_validator
 from scipy.linalg.lapack import dposv
 
 from rovtrack._types import STRICT, Array, BoundVec6, NonNegVec6, PosVec6, StrictInt, arr
-from rovtrack.discrete import DiscreteModel
+from rovtrack.model.discrete import DiscreteModel
 
 
 class Formulation(StrEnum):
@@ -159,7 +159,7 @@ class Mpc(Protocol):
 
 def make_mpc(cfg: MpcConfig) -> Mpc:
     """The controller of ``cfg.formulation`` (``auto`` resolved by the horizon)."""
-    from rovtrack.mpc_sparse import SparseMpc
+    from rovtrack.control.mpc.sparse import SparseMpc
 
     factories: dict[Formulation, type[CondensedMpc] | type[SparseMpc]] = {
         Formulation.condensed: CondensedMpc,
@@ -212,7 +212,7 @@ class CondensedMpc:
 
     Two builds give the same ``(P, q)`` up to round-off: a generic one for any ``A, B``
     (``model.A``, ``model.B``, ``model.affine``), and, for a model with ``structured = True``
-    (:class:`~rovtrack.discrete.DiscreteModel`: ``A = [[I, G], [0, A_v]]``, ``B = [0; B_v]``),
+    (:class:`~rovtrack.model.discrete.DiscreteModel`: ``A = [[I, G], [0, A_v]]``, ``B = [0; B_v]``),
     one on the 6x6 blocks. There ``K A^l B = G sum_{j<l} A_v^j B_v``, so ``S_0 = K B = 0`` and
     ``S_m = G sum_{l=1}^{m} sum_{j<l} A_v^j B_v`` (two cumulative sums of the powers of
     ``A_v``); the free response is ``p_{i+1} = p_0 + G sum_{l<=i} v_l`` with

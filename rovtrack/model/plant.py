@@ -13,8 +13,8 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import NDArray
 
-from rovtrack.kinematics import eta_dot
-from rovtrack.vehicle import DynamicsForm, RovModel
+from rovtrack.model.kinematics import eta_dot
+from rovtrack.model.vehicle import DynamicsForm, RovModel
 
 Array = NDArray[np.float64]
 

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from rovtrack.log import SimLog, atomic_write  # noqa: E402
+from rovtrack.sim.log import SimLog, atomic_write  # noqa: E402
 
 AXIS_NAMES = ("x", "y", "z")
 ANGLE_NAMES = ("phi", "theta", "psi")

@@ -19,8 +19,8 @@ import math
 import numpy as np
 
 from rovtrack._types import Array
-from rovtrack.kinematics import COS_THETA_MIN, KinematicSingularityError
-from rovtrack.vehicle import RovModel
+from rovtrack.model.kinematics import COS_THETA_MIN, KinematicSingularityError
+from rovtrack.model.vehicle import RovModel
 
 # Flat indices into the 6x6 block M^-1 (C + D)(nu_r) T of its non-zero entries, and which entry
 # of v = [a (3), b (3), diag D (6)] fills each, with its sign. With M diagonal Fossen's m2c is
@@ -126,7 +126,7 @@ def euler_jacobian(model: RovModel, x: Array, d: Array, dt: float) -> Array:
     ``diag(D_lin + 2 D_quad |nu_r|)``. The attitude derivatives of ``R v`` use
     ``dR/dphi = R S(e1)``, ``dR/dtheta = Rz Ry S(e2) Rx``, ``dR/dpsi = S(e3) R``.
     """
-    from rovtrack.kinematics import Rzyx, Smtrx, Tzyx
+    from rovtrack.model.kinematics import Rzyx, Smtrx, Tzyx
 
     phi, th, psi = float(x[3]), float(x[4]), float(x[5])
     v_lin, w_ang = x[6:9], x[9:12]

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
 from rovtrack._types import STRICT
-from rovtrack.kinematics import Smtrx
+from rovtrack.model.kinematics import Smtrx
 
 Array = NDArray[np.float64]
 

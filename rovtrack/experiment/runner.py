@@ -7,10 +7,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rovtrack import metrics
 from rovtrack.config import Scenario
-from rovtrack.log import SimLog, write_h5
-from rovtrack.simulate import run
+from rovtrack.sim import metrics
+from rovtrack.sim.log import SimLog, write_h5
+from rovtrack.sim.loop import run
 
 
 @dataclass(frozen=True)

@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rovtrack.kinematics import wrap_angle
-from rovtrack.log import SimLog, atomic_write
+from rovtrack.model.kinematics import wrap_angle
+from rovtrack.sim.log import SimLog, atomic_write
 
 COLUMNS = (
     "name", "seed", "t_start", "err_mean", "err_rms", "err_max", "rms_x", "rms_y", "rms_z",

@@ -31,8 +31,8 @@ import pandas as pd
 
 from rovtrack._types import Array
 from rovtrack.config import Scenario
-from rovtrack.kinematics import J_inv, Rzyx
-from rovtrack.vehicle import RovModel
+from rovtrack.model.kinematics import J_inv, Rzyx
+from rovtrack.model.vehicle import RovModel
 
 AXES = ("X", "Y", "Z", "K", "M", "N")
 UNITS = ("N", "N", "N", "N m", "N m", "N m")

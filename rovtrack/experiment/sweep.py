@@ -31,7 +31,7 @@ Outputs in the sweep's folder ``DIR``:
 * ``metrics.csv`` (and ``metrics.parquet`` if pyarrow is installed): the tidy table, one row
   per point: the grid parameters as columns (named by their dotted key; a list or mapping
   value as its JSON text), ``point``, ``status``, ``error``, the columns of
-  :mod:`rovtrack.metrics`, ``wall_time`` [s].
+  :mod:`rovtrack.sim.metrics`, ``wall_time`` [s].
 * ``summary.csv``: per grid point (every parameter except ``seed``) and metric: ``n``
   finite values, ``mean``, ``std`` (ddof 1), the 95 % confidence interval of the mean
   ``mean -+ t_{0.975, n-1} std / sqrt(n)`` (NaN for n < 2), and the point's ``runs``,
@@ -73,11 +73,11 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from rovtrack import metrics
 from rovtrack.config import ConfigError, Scenario, format_errors, load_scenario, set_dotted
-from rovtrack.executors import ExecutorKind, default_workers, limit_threads, open_executor
-from rovtrack.log import atomic_write
-from rovtrack.provenance import code_version, run_key
+from rovtrack.experiment.executors import ExecutorKind, default_workers, limit_threads, open_executor
+from rovtrack.experiment.provenance import code_version, run_key
+from rovtrack.sim import metrics
+from rovtrack.sim.log import atomic_write
 
 MAIN_METRIC = "err_mean"
 _KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
@@ -336,7 +336,7 @@ def _plain(v: Any) -> Any:
 
 def run_point(task: PointTask) -> dict[str, Any]:
     """Run one point in a worker; never raises: an exception becomes status ``error``."""
-    from rovtrack.simulate import run
+    from rovtrack.sim.loop import run
 
     limit_threads()
     t0 = time.perf_counter()
@@ -345,7 +345,7 @@ def run_point(task: PointTask) -> dict[str, Any]:
         log = run(task.scenario)
         row = {k: _plain(v) for k, v in metrics.compute(log, task.scenario.metrics.t_start).items()}
         if task.log_path is not None:
-            from rovtrack.log import write_h5
+            from rovtrack.sim.log import write_h5
 
             write_h5(log, task.log_path)
         status, error = ("diverged", log.diverged_reason) if log.diverged else ("ok", "")
