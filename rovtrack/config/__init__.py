@@ -6,6 +6,7 @@ from rovtrack.config.scenario import (
     apply_overrides,
     config_reference,
     format_errors,
+    load_yaml,
     load_scenario,
     parse_override,
     scenario_from_dict,
@@ -14,5 +15,5 @@ from rovtrack.config.scenario import (
 
 __all__ = [
     "ConfigError", "Scenario", "apply_overrides", "config_reference", "format_errors",
-    "load_scenario", "parse_override", "scenario_from_dict", "set_dotted",
+    "load_scenario", "load_yaml", "parse_override", "scenario_from_dict", "set_dotted",
 ]

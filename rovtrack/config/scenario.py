@@ -253,6 +253,21 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def load_yaml(path: Path) -> Any:
+    """The one YAML reader of every input file (scenarios, sweeps): safe loading, a key given
+    twice in a mapping is an error; an unreadable file or invalid YAML is a :class:`ConfigError`
+    naming the file."""
+    src = str(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(src, [f"cannot read file: {exc.strerror or exc}"]) from None
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise ConfigError(src, [f"not valid YAML: {exc}"]) from None
+
+
 def _read_yaml(
     path: Path, chain: tuple[Path, ...] = (), files: list[tuple[Path, dict[str, Any]]] | None = None
 ) -> dict[str, Any]:
@@ -261,14 +276,7 @@ def _read_yaml(
     src = str(path)
     if path.resolve() in chain:
         raise ConfigError(src, ["extends: circular reference"])
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(src, [f"cannot read file: {exc.strerror or exc}"]) from None
-    try:
-        data = yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as exc:
-        raise ConfigError(src, [f"not valid YAML: {exc}"]) from None
+    data = load_yaml(path)
     if data is None:
         data = {}
     if not isinstance(data, dict):

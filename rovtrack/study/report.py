@@ -50,7 +50,7 @@ from rovtrack.sim.log import SimLog, atomic_write, read_h5  # noqa: E402
 from rovtrack.sim.metrics import compute as compute_metrics  # noqa: E402
 from rovtrack.sim.metrics import write_csv  # noqa: E402
 from rovtrack.study import feasibility  # noqa: E402
-from rovtrack.study.reproduce import CURRENTS, HONEST_SUFFIX, PAPER_SCENARIOS, TUNED_PREFIX  # noqa: E402
+from rovtrack.study.catalogue import CURRENTS, HONEST_SUFFIX, PAPER_SCENARIOS, TUNED_PREFIX  # noqa: E402
 
 #: one feasibility case: (trajectory, current label, current [m/s] or None, result)
 Case = tuple[str, str, np.ndarray | None, feasibility.Feasibility]

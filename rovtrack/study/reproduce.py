@@ -36,25 +36,8 @@ from rovtrack.config import ConfigError, load_scenario
 from rovtrack.experiment.executors import ExecutorKind, default_workers, open_executor
 from rovtrack.experiment.provenance import code_version, run_key
 from rovtrack.sim.log import atomic_write
+from rovtrack.study.catalogue import HONEST_OVERRIDES, HONEST_SUFFIX, PAPER_SCENARIOS, TUNED_PREFIX
 
-TRAJECTORIES = ("sine", "spiral")
-CURRENTS = ("none", "constant", "random")
-#: the twelve paper scenarios, noisy then clean per trajectory and current
-PAPER_SCENARIOS = tuple(
-    f"{traj}_{cur}{suffix}"
-    for traj in TRAJECTORIES
-    for cur in CURRENTS
-    for suffix in ("", "_clean")
-)
-HONEST_SUFFIX = "_honest"
-HONEST_OVERRIDES = (
-    "mpc.noise_in_cost=false",
-    "provenance.label=tuned",
-    "provenance.changes=mpc.noise_in_cost=false (the realised measurement noise is not in the "
-    "MPC cost; eqs 60-72 put it there, PAPER_NOTES 11)",
-)
-#: output-folder prefix of the tuned scenarios (the tuned files set ``name: tuned_<stem>`` too)
-TUNED_PREFIX = "tuned_"
 RUN_FILE = "run.json"
 
 
