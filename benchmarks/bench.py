@@ -33,7 +33,8 @@ sys.path.insert(0, str(ROOT))
 
 from rovtrack import __version__  # noqa: E402
 from rovtrack.config import Scenario, load_scenario  # noqa: E402
-from rovtrack.control.mpc.condensed import AUTO_SPARSE_HORIZON, CondensedMpc, Formulation  # noqa: E402
+from rovtrack.control.mpc.common import AUTO_SPARSE_HORIZON, Formulation  # noqa: E402
+from rovtrack.control.mpc.condensed import CondensedMpc  # noqa: E402
 from rovtrack.control.mpc.sparse import SparseMpc  # noqa: E402
 from rovtrack.sim.loop import build, run  # noqa: E402
 

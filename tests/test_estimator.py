@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.linalg
 
-from rovtrack.estimation.eskf import Eskf, EskfConfig, IdealEstimator
+from rovtrack.estimation.eskf import Eskf, EskfConfig
+from rovtrack.estimation.ideal import IdealEstimator
 from rovtrack.model.discrete import DiscreteModel
 from rovtrack.model.vehicle import RovModel, RovParams
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def _spd(rng: np.random.Generator, n: int, scale: float, floor: float) -> np.ndarray:
@@ -153,7 +158,7 @@ def test_update_uses_the_discrete_model(rng: np.random.Generator) -> None:
     f1 = Eskf.from_config(cfg, x)
     f2 = Eskf.from_config(cfg, x)
     y, tau = x[:6] + 0.01, rng.normal(scale=100, size=6)
-    f1.update(y, tau, dm, x, d)
+    f1.update(y, tau, dm)
     f2.set_model(dm.A, dm.B, dm.E)
     w = np.zeros(18)
     w[:12] = dm.e0
@@ -164,10 +169,24 @@ def test_update_uses_the_discrete_model(rng: np.random.Generator) -> None:
 
 
 def test_ideal_estimator_passes_truth_through(rng: np.random.Generator) -> None:
-    x0, d0 = rng.normal(size=12), rng.normal(size=6)
-    est = IdealEstimator(x0, d0)
-    np.testing.assert_array_equal(est.x_hat, x0)
-    x1, d1 = rng.normal(size=12), rng.normal(size=6)
-    est.update(np.zeros(6), np.zeros(6), None, x1, d1)  # type: ignore[arg-type]
-    np.testing.assert_array_equal(est.x_hat, x1)
-    np.testing.assert_array_equal(est.d_hat, d1)
+    """The oracle estimator returns what the loop wrote into the oracle handle, as copies."""
+    import dataclasses
+
+    from rovtrack.config import load_scenario
+    from rovtrack.model.setup import Oracle
+    from rovtrack.sim.loop import build
+
+    setup = build(load_scenario(CONFIGS / "spiral_random.yaml", ["sim.duration=2"])).setup
+    assert setup.oracle is None
+    with pytest.raises(ValueError, match="oracle"):
+        IdealEstimator().reset(setup, np.zeros(6))
+    oracle = Oracle(setup.dims)
+    est = IdealEstimator()
+    for k in range(3):
+        oracle.x[...] = rng.normal(size=12)
+        oracle.current_body[...] = rng.normal(size=6)
+        e = (est.reset(dataclasses.replace(setup, oracle=oracle), np.zeros(6)) if k == 0
+             else est.make_step(0.5 * k, np.zeros(6), np.zeros(6)))
+        np.testing.assert_array_equal(e.x, oracle.x)
+        np.testing.assert_array_equal(e.current, oracle.current_body)
+        assert e.x is not oracle.x  # a copy: the loop overwrites the handle every step

@@ -205,11 +205,12 @@ def test_replay_estimator() -> None:
         np.testing.assert_allclose(log.x_hat[k], est.x_hat, rtol=1e-9, atol=1e-12 * scale)
         np.testing.assert_allclose(log.d_hat[k], est.d_hat, rtol=1e-9, atol=1e-12 * scale)
         dm.update(log.x_hat[k], log.d_hat[k])
-        est.update(log.y[k], log.tau[k], dm, log.x[k + 1], log.current_body[k])
+        est.update(log.y[k], log.tau[k], dm)
 
 
 def test_replay_controller() -> None:
-    from rovtrack.control.mpc.condensed import QP_SOLVED, CondensedMpc
+    from rovtrack.control.mpc.common import QP_SOLVED
+    from rovtrack.control.mpc.condensed import CondensedMpc
     from rovtrack.model.discrete import DiscreteModel
     from rovtrack.model.vehicle import RovModel
 

@@ -13,7 +13,8 @@ import piqp
 import pytest
 import scipy.sparse as sp
 
-from rovtrack.control.mpc.condensed import QP_MAX_ITER, QP_SOLVED, CondensedMpc, MpcConfig
+from rovtrack.control.mpc.common import QP_MAX_ITER, QP_SOLVED, MpcConfig
+from rovtrack.control.mpc.condensed import CondensedMpc
 from rovtrack.model.discrete import DiscreteModel
 from rovtrack.model.kinematics import J, Rzyx
 from rovtrack.model.plant import Integrator, Plant

@@ -10,15 +10,11 @@ import pytest
 from pydantic import ValidationError
 
 from rovtrack.config import load_scenario
-from rovtrack.control.mpc.condensed import (
-    AUTO_SPARSE_HORIZON,
-    QP_SOLVED,
-    CondensedMpc,
-    Formulation,
-    MpcConfig,
-    make_mpc,
-)
+from rovtrack.control.mpc.common import AUTO_SPARSE_HORIZON, QP_SOLVED, Formulation, MpcConfig
+from rovtrack.control.mpc.condensed import CondensedMpc
+from rovtrack.control.mpc.controller import make_mpc
 from rovtrack.control.mpc.sparse import SparseMpc
+from rovtrack.model.discrete import DiscreteModel
 from rovtrack.sim.loop import run
 from tests.linear_models import LinModel, random_model, real_model
 
@@ -216,7 +212,7 @@ def test_sparse_cost_scaled_fallback_on_tuned_weights() -> None:
     s = load_scenario(cfg, ["sim.duration=30", "mpc.horizon=30", "mpc.formulation=condensed"])
     log = run(s)
     loop = build(s)
-    dm, N = loop.discrete, s.mpc.horizon
+    dm, N = DiscreteModel(loop.setup.vehicle, s.sim.dt), s.mpc.horizon
     condensed = make_mpc(s.mpc)
     sparse = make_mpc(s.mpc.model_copy(update={"formulation": Formulation.sparse}))
     retried = 0

@@ -44,8 +44,8 @@ def test_jacobian_equals_coefficient_at_rest(rng: np.random.Generator) -> None:
     y = x0[:6] + 1e-9 * rng.standard_normal(6)  # innovation ~0: the corrected state stays at rest
     tau = np.zeros(6)
     dm.update(lit.x_hat, lit.d_hat)
-    lit.update(y, tau, dm, x0, np.zeros(6))
-    jac.update(y, tau, dm, x0, np.zeros(6))
+    lit.update(y, tau, dm)
+    jac.update(y, tau, dm)
     np.testing.assert_allclose(jac.z, lit.z, atol=1e-9)
     # central differences of the |nu| nu damping at 0 differ from D_lin by O(D_quad h)
     np.testing.assert_allclose(jac.P, lit.P, rtol=1e-5, atol=1e-8)
@@ -62,7 +62,7 @@ def test_jacobian_state_is_the_euler_step_at_the_corrected_estimate() -> None:
     est = Eskf(np.eye(6) * 1e-3, 1.0, np.zeros((18, 18)), z0, np.zeros((18, 18)), "jacobian")
     tau = np.array([100.0, -2000.0, 50.0, 10.0, -20.0, 300.0])
     dm.update(x, d)
-    est.update(x[:6], tau, dm, x, d)
+    est.update(x[:6], tau, dm)
     T = 0.5
     nu_r = x[6:] - d
     CD = model.coriolis(nu_r) + model.damping(nu_r)
@@ -92,7 +92,7 @@ def test_jacobian_matches_finite_differences_of_the_step() -> None:
     est = Eskf(np.eye(6) * 1e12, 1e-9, np.zeros((18, 18)), z, P0, "jacobian")  # gain ~ 0
     dm = DiscreteModel(model, T)
     dm.update(z[:12], z[12:])
-    est.update(z[:6], np.zeros(6), dm, z[:12], z[12:])
+    est.update(z[:6], np.zeros(6), dm)
     F_ref = np.empty((18, 18))
     for i in range(18):
         e = np.zeros(18)

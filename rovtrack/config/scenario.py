@@ -20,8 +20,9 @@ import yaml
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from rovtrack._types import STRICT, StrictInt, Vec6
-from rovtrack.control.mpc.condensed import MpcConfig
-from rovtrack.estimation.eskf import EskfConfig, EstimatorConfig
+from rovtrack.config.registry import ControllerConfig, EstimatorConfig, MpcControllerConfig
+from rovtrack.control.mpc.common import MpcConfig
+from rovtrack.estimation.eskf import EskfConfig
 from rovtrack.model.allocation import AllocationConfig
 from rovtrack.model.currents import CurrentConfig, NoCurrent
 from rovtrack.model.plant import Integrator
@@ -125,6 +126,7 @@ class Scenario(BaseModel):
     trajectory: TrajectoryConfig
     current: CurrentConfig = Field(default_factory=NoCurrent)
     noise: NoiseConfig = Field(default_factory=NoiseConfig)
+    controller: ControllerConfig = Field(default_factory=MpcControllerConfig)
     estimator: EstimatorConfig = Field(default_factory=EskfConfig)
     mpc: MpcConfig = Field(default_factory=MpcConfig)
     allocation: AllocationConfig = Field(default_factory=AllocationConfig)
@@ -363,7 +365,11 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return out
 
 
-def scenario_from_dict(data: dict[str, Any], source: str, default_name: str = "") -> Scenario:
+def scenario_from_dict(
+    data: dict[str, Any], source: str, default_name: str = "", base_dir: Path | None = None
+) -> Scenario:
+    """Validate a scenario mapping; ``base_dir`` is where relative paths in it (a plug-in's
+    ``target``) are resolved: the scenario file's folder (default: the working directory)."""
     data = dict(data)
     if not data.get("name") and default_name:
         data["name"] = default_name
@@ -376,7 +382,7 @@ def scenario_from_dict(data: dict[str, Any], source: str, default_name: str = ""
             if isinstance(default, BaseModel):
                 data[name] = {"kind": type(default).model_fields["kind"].default, **section}
     try:
-        return Scenario.model_validate(data)
+        return Scenario.model_validate(data, context={"base_dir": base_dir or Path(".")})
     except ValidationError as exc:
         raise ConfigError(source, format_errors(exc)) from None
 
@@ -391,7 +397,7 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
         data = apply_overrides(data, overrides)
         source += " (with --set " + ", ".join(overrides) + ")"
     try:
-        return scenario_from_dict(data, source, path.stem)
+        return scenario_from_dict(data, source, path.stem, path.parent)
     except ConfigError as exc:
         overridden = {o.partition("=")[0].strip() for o in overrides or []}
         if len(files) < 2 and not overridden:

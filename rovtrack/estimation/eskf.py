@@ -23,15 +23,17 @@ How each printed defect is resolved (PAPER_NOTES 5-8):
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Annotated, Literal, Protocol
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, Field
 from scipy.linalg.lapack import dposv
 
 from rovtrack._types import STRICT, Array, NonNegVec6, NonNegVec18, PosVec6, arr
+from rovtrack.estimation.base import Estimate
 from rovtrack.model.discrete import DiscreteModel, euler_jacobian
 from rovtrack.model.kinematics import KinematicSingularityError
+from rovtrack.model.setup import Setup
 
 _P0_DEFAULT = [0.09] * 3 + [0.04] * 3 + [0.01] * 6 + [0.09] * 3 + [0.0] * 3
 
@@ -83,32 +85,6 @@ class EskfConfig(BaseModel):
         Q2 = np.zeros((18, 18))
         Q2[:12, :12] = self.Q2 * np.eye(12)
         return (1.0 + self.theta0) / self.theta0 * Q1 + Q2
-
-
-class IdealConfig(BaseModel):
-    """No estimator: the controller sees the true state and current (a reference baseline)."""
-
-    model_config = STRICT
-    kind: Literal["ideal"] = "ideal"
-
-
-EstimatorConfig = Annotated[EskfConfig | IdealConfig, Field(discriminator="kind")]
-
-
-class Estimator(Protocol):
-    """One step interface: ``x_hat``/``d_hat`` are what the controller uses at step k."""
-
-    x_hat: Array
-    d_hat: Array
-
-    def update(
-        self, y: Array, tau: Array, model: DiscreteModel, x_next: Array, d_next: Array
-    ) -> None:
-        """Advance the estimate to step k+1 given y(k) and tau(k).
-
-        ``model`` is eq 24-26 evaluated at the current estimate; ``x_next``/``d_next`` are
-        the true next state and body-frame current, used only by :class:`IdealEstimator`.
-        """
 
 
 class Eskf:
@@ -213,9 +189,10 @@ class Eskf:
         self.x_hat = z[:12]
         self.d_hat = z[12:]
 
-    def update(
-        self, y: Array, tau: Array, model: DiscreteModel, x_next: Array, d_next: Array
-    ) -> None:
+    def update(self, y: Array, tau: Array, model: DiscreteModel) -> None:
+        """Advance the estimate by one step given ``y(k)`` and ``tau(k)``; ``model`` is eqs
+        24-26 evaluated at the current estimate ``z(k|k-1)`` (the coefficient form uses it,
+        the EKF form only where its own step meets the pitch singularity)."""
         if self.linearisation is Linearisation.jacobian:
             try:
                 self._step_jacobian(y, tau, model)
@@ -270,15 +247,33 @@ class Eskf:
         self.d_hat = z[12:]
 
 
-class IdealEstimator:
-    """Passes the true state and body-frame current through (no noise, no lag)."""
+class EskfEstimator:
+    """``estimator.kind: eskf``: the filter above behind the estimator interface.
 
-    def __init__(self, x0: Array, d0: Array) -> None:
-        self.x_hat = np.array(x0, dtype=np.float64)
-        self.d_hat = np.array(d0, dtype=np.float64)
+    It owns its model (eqs 24-26, evaluated at its own prior ``z(k-1|k-2)``, as the MPC
+    evaluates its own at the same estimate) and keeps the last measurement: step k returns
+    ``z(k|k-1)`` from ``y(0..k-1)`` and ``tau(0..k-1)`` (the predictor form of eqs 29-32);
+    ``y(k)`` enters at step k+1. The initial estimate is the scenario's initial pose
+    (``x0: initial``) or the first measurement (``x0: measurement``), with zero velocity and
+    current, and covariance ``P0``.
+    """
 
-    def update(
-        self, y: Array, tau: Array, model: DiscreteModel, x_next: Array, d_next: Array
-    ) -> None:
-        self.x_hat = np.array(x_next, dtype=np.float64)
-        self.d_hat = np.array(d_next, dtype=np.float64)
+    def __init__(self, cfg: EskfConfig) -> None:
+        self.cfg = cfg
+
+    def reset(self, setup: Setup, y0: Array) -> Estimate:
+        x0 = np.array(setup.x0, dtype=np.float64)
+        x0[setup.dims.n_eta :] = 0.0
+        if self.cfg.x0 == "measurement":
+            x0[: setup.dims.n_y] = y0
+        self.filter = Eskf.from_config(self.cfg, x0)
+        self._model = DiscreteModel(setup.vehicle, setup.dt)
+        self._y = np.array(y0, dtype=np.float64)
+        return Estimate(self.filter.x_hat, self.filter.d_hat, self.filter.P)
+
+    def make_step(self, t: float, y: Array, tau_prev: Array) -> Estimate:
+        f = self.filter
+        self._model.update(f.x_hat, f.d_hat)  # eqs 24-26 at z(k-1|k-2)
+        f.update(self._y, tau_prev, self._model)  # z(k|k-1), eqs 29-32
+        self._y[...] = y
+        return Estimate(f.x_hat, f.d_hat, f.P)

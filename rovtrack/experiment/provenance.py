@@ -42,8 +42,8 @@ def git_commit() -> str:
         return "unknown"
 
 
-#: modules (paths relative to the package, prefixes) that only read, present or schedule results: editing them never changes a run,
-#: so they are left out of :func:`source_digest`
+#: modules (path prefixes relative to the package) that only read, present or schedule
+#: results: editing them never changes a run, so they are left out of :func:`source_digest`
 NOT_SIMULATION = ("cli.py", "study/", "experiment/sweep", "experiment/executors.py",
                   "experiment/plots.py")
 

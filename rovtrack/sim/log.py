@@ -16,7 +16,16 @@ Time-major datasets, ``n`` control steps (fewer if the run diverged)::
     qp_status      (n,)      0 solved, 1 iteration limit, 2 failed (fallback h = 0)
     qp_iterations  (n,)      piqp iterations (0: the unconstrained minimiser was inside the bounds)
     qp_time        (n,)      QP solve wall time: Cholesky check, then piqp update + solve [s]
-    step_time      (n,)      controller wall time per step: model + QP + allocation + ESKF [s]
+    step_time      (n,)      wall time per step of the components: sensor + estimator +
+                             controller + allocation [s]
+    controller_info/<name>  (n,)  a controller's ``Command.info`` floats (NaN where not given)
+    estimator_info/<name>   (n,)  an estimator's ``Estimate.info`` floats
+
+``h`` is ``tau(k) - tau(k-1)``: ``Command.h`` where the controller gives it (the paper's MPC:
+its increment h*_1, eq 74), else the difference of the two forces.
+The ``qp_*`` datasets are filled from ``Command.info`` keys of those names (a controller
+without a QP leaves them 0, 0 and NaN); a controller that raised at step k has
+``qp_status[k] = 2``.
 
 Root attributes: ``config`` (resolved YAML), ``seed``, ``version``, ``versions`` (JSON),
 ``git_commit``, ``schema_version``, ``name``, ``n_steps_planned``, ``dt``, ``diverged``,
@@ -30,7 +39,7 @@ import functools
 import json
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -38,6 +47,7 @@ import h5py
 import numpy as np
 
 from rovtrack._types import Array
+from rovtrack.model.setup import Dims
 
 SCHEMA_VERSION = 1
 
@@ -45,6 +55,10 @@ _DATASETS = (
     "t", "x", "x_hat", "d_hat", "y", "tau", "h", "thrust", "current", "current_body", "ref",
     "qp_status", "qp_iterations", "qp_time", "step_time",
 )
+#: ``Command.info`` keys that fill the schema's per-step solver datasets
+SOLVER_FIELDS = ("qp_status", "qp_iterations", "qp_time")
+#: groups of per-step component info (``name -> (n,)``)
+_INFO_GROUPS = ("controller_info", "estimator_info")
 
 
 @dataclass
@@ -77,29 +91,49 @@ class SimLog:
     version: str = ""
     versions: dict[str, str] = field(default_factory=dict)
     git_commit: str = ""
+    controller_info: dict[str, Array] = field(default_factory=dict)
+    estimator_info: dict[str, Array] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
         return len(self.t)
 
     @classmethod
-    def allocate(cls, n: int) -> SimLog:
+    def allocate(cls, n: int, dims: Dims | None = None) -> SimLog:
         """Preallocated arrays for ``n`` steps (NaN-filled floats)."""
+        d = Dims() if dims is None else dims
+
         def nan(*shape: int) -> Array:
             return np.full(shape, np.nan)
 
         return cls(
-            t=nan(n), x=nan(n + 1, 12), x_hat=nan(n, 12), d_hat=nan(n, 6), y=nan(n, 6),
-            tau=nan(n, 6), h=nan(n, 6), thrust=nan(n, 7), current=nan(n, 6),
-            current_body=nan(n, 6), ref=nan(n + 1, 6), qp_status=np.zeros(n, dtype=np.int8),
-            qp_iterations=np.zeros(n, dtype=np.int32), qp_time=nan(n), step_time=nan(n),
+            t=nan(n), x=nan(n + 1, d.n_x), x_hat=nan(n, d.n_x), d_hat=nan(n, d.n_current),
+            y=nan(n, d.n_y), tau=nan(n, d.n_tau), h=nan(n, d.n_tau), thrust=nan(n, d.n_thrusters),
+            current=nan(n, d.n_current), current_body=nan(n, d.n_current), ref=nan(n + 1, d.n_eta),
+            qp_status=np.zeros(n, dtype=np.int8), qp_iterations=np.zeros(n, dtype=np.int32),
+            qp_time=nan(n), step_time=nan(n),
         )
+
+    def record_info(self, k: int, info: Mapping[str, float], group: dict[str, Array]) -> None:
+        """Store step ``k``'s component ``info``: the :data:`SOLVER_FIELDS` into their
+        datasets, any other key into ``group`` (a series allocated on its first step)."""
+        for name, value in info.items():
+            if name in SOLVER_FIELDS:
+                getattr(self, name)[k] = value
+                continue
+            series = group.get(name)
+            if series is None:
+                series = group[name] = np.full(self.n, np.nan)
+            series[k] = value
 
     def truncate(self, n: int) -> None:
         """Keep the first ``n`` steps (and ``n + 1`` states)."""
         for name in _DATASETS:
             a = getattr(self, name)
             setattr(self, name, a[: n + 1] if name in ("x", "ref") else a[:n])
+        for group in (self.controller_info, self.estimator_info):
+            for name, a in group.items():
+                group[name] = a[:n]
 
 
 @functools.cache
@@ -142,6 +176,9 @@ def write_h5(log: SimLog, path: str | Path) -> Path:
     with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
         for name in _DATASETS:
             f.create_dataset(name, data=getattr(log, name))
+        for group in _INFO_GROUPS:  # only where a component gave info
+            for name, a in getattr(log, group).items():
+                f.create_dataset(f"{group}/{name}", data=a)
         f.attrs.update(attrs)
     return path
 
@@ -149,7 +186,9 @@ def write_h5(log: SimLog, path: str | Path) -> Path:
 def read_h5(path: str | Path) -> SimLog:
     """Read a ``log.h5`` written by :func:`write_h5`."""
     with h5py.File(path, "r") as f:
-        arrays = {name: f[name][()] for name in _DATASETS}
+        arrays: dict[str, object] = {name: f[name][()] for name in _DATASETS}
+        for group in _INFO_GROUPS:  # absent in logs written before the component interfaces
+            arrays[group] = {k: v[()] for k, v in f[group].items()} if group in f else {}
         a = f.attrs
         scalars = dict(
             config=str(a["config"]), name=str(a["name"]), seed=int(a["seed"]), dt=float(a["dt"]),

@@ -1,22 +1,28 @@
-"""The closed loop: scenario -> components -> SimLog.
+"""The closed loop: scenario -> world + components -> :class:`~rovtrack.sim.log.SimLog`.
 
-One control step k reads as (do-mpc style)::
+One control step k reads as do-mpc's user loop::
 
-    y      = sensor.measure(x, n_k)                 # eq 22
-    model.update(x_hat, d_hat)                      # eqs 24-26 at the estimate
-    result = mpc.solve(model, x_hat, d_hat, tau_prev, ref)   # eqs 41-73
-    tau    = tau_prev + result.h                    # eq 74
-    F_p    = allocator.allocate(tau)                # eq 75
-    x      = plant.step(x, T_r F_p, current_k)      # truth, eqs 1 and 5
-    estimator.update(y, tau, model, ...)            # eqs 29-32
+    y     = sensor.measure(x, n_k)                        # eq 22
+    est   = estimator.make_step(t_k, y, tau_prev)         # (reset at k = 0)
+    tau   = controller.make_step(t_k, est, ref, tau_prev) # tau(k) over [t_k, t_k+1)
+    F_p   = allocator.allocate(tau)                       # eq 75
+    x     = plant.step(x, T_r F_p, current_k)             # truth, eqs 1 and 5
+    log.record(...)
 
-A failed QP holds the previous thrust (counted); a non-finite state or estimate, the pitch
-singularity or a position error beyond ``sim.divergence_error`` ends the run as diverged,
-with everything up to that step kept.
+The controller and the estimator come from the scenario's ``controller:`` and ``estimator:``
+sections (:mod:`rovtrack.config.registry`) unless instances are passed to :func:`simulate`.
+Each owns its models; the truth reaches only a component that declares ``oracle = True``,
+through :class:`~rovtrack.model.setup.Oracle`.
+
+A controller that raises at a step holds the previous thrust (``qp_status`` 2 for that step)
+and ends the run; a non-finite state or estimate, the pitch singularity or a position error
+beyond ``sim.divergence_error`` ends the run as diverged, with everything up to that step
+kept. Nothing numerical raises out of :func:`simulate`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -27,37 +33,44 @@ import numpy as np
 from rovtrack import __version__
 from rovtrack._types import Array, arr
 from rovtrack.config import Scenario
-from rovtrack.control.mpc.condensed import Mpc, make_mpc
-from rovtrack.estimation.eskf import Eskf, EskfConfig, Estimator, IdealEstimator
+from rovtrack.config.registry import build_controller, build_estimator
+from rovtrack.control.base import Command, Controller
+from rovtrack.control.mpc.common import QP_FAILED
+from rovtrack.estimation.base import Estimate, Estimator
 from rovtrack.experiment.provenance import git_commit, versions
 from rovtrack.model.allocation import PseudoInverseAllocator
-from rovtrack.model.discrete import DiscreteModel
 from rovtrack.model.kinematics import COS_THETA_MIN, KinematicSingularityError
 from rovtrack.model.plant import Plant
 from rovtrack.model.sensors import Sensor
+from rovtrack.model.setup import Dims, Oracle, Setup, wants_oracle
 from rovtrack.model.vehicle import RovModel
 from rovtrack.sim.log import SimLog
+
+Progress = Callable[[int], None]
 
 
 @dataclass
 class ClosedLoop:
-    """The components of one run, built from a scenario (no shared mutable state)."""
+    """One run: the world (plant, sensor, random series) and the two components."""
 
     scenario: Scenario
-    model: RovModel
+    setup: Setup  # what the components are told (without the oracle)
+    model: RovModel  # the truth's vehicle model
     plant: Plant
-    discrete: DiscreteModel
     sensor: Sensor
-    estimator: Estimator
-    mpc: Mpc  # CondensedMpc or SparseMpc, by mpc.formulation
     allocator: PseudoInverseAllocator
+    controller: Controller
+    estimator: Estimator
     current: Array  # (n, 6) inertial current series
     noise: Array  # (n, 6) standard-normal measurement noise series
-    ref: Array  # (n + N + 1, 6) desired pose at t_0 .. t_{n+N}
+    ref: Array  # (n + preview + 1, 6) desired pose at t_0 .. t_{n+preview}
 
 
-def build(scenario: Scenario) -> ClosedLoop:
-    """Construct every component and draw every random series from ``scenario.seed``."""
+def build(
+    scenario: Scenario, controller: Controller | None = None, estimator: Estimator | None = None
+) -> ClosedLoop:
+    """Construct the world and the components and draw every random series from
+    ``scenario.seed``; ``controller``/``estimator`` replace the configured ones."""
     s = scenario
     n, dt = s.sim.n_steps, s.sim.dt
     # separate, independent streams for the current and the measurement noise
@@ -65,144 +78,163 @@ def build(scenario: Scenario) -> ClosedLoop:
     current = s.current.series(n, dt, np.random.default_rng(current_ss))
     sensor = Sensor(arr(s.noise.F))
     noise = sensor.noise_series(n, np.random.default_rng(noise_ss))
-    ref = s.trajectory.pose(dt * np.arange(n + s.mpc.horizon + 1))
     model = RovModel(s.vehicle, restoring=s.plant.restoring)
-    x0 = np.concatenate([arr(s.initial.eta), arr(s.initial.nu)])
-    estimator: Estimator
-    if isinstance(s.estimator, EskfConfig):
-        xh0 = x0.copy()
-        xh0[6:] = 0.0
-        if s.estimator.x0 == "measurement":
-            xh0[:6] = sensor.measure(x0, noise[0])
-        estimator = Eskf.from_config(s.estimator, xh0)
-    else:
-        estimator = IdealEstimator(x0, model.nu_c_body(x0[:6], current[0]))
+    allocator = PseudoInverseAllocator.from_config(s.allocation)
+    controller = build_controller(s) if controller is None else controller
+    estimator = build_estimator(s) if estimator is None else estimator
+    setup = Setup(
+        dt=dt, vehicle=RovModel(s.vehicle, restoring=s.plant.restoring), trajectory=s.trajectory,
+        allocation=allocator, dims=Dims(n_thrusters=allocator.T_r.shape[1]),
+        x0=np.concatenate([arr(s.initial.eta), arr(s.initial.nu)]), duration=n * dt,
+    )
     return ClosedLoop(
-        scenario=s,
-        model=model,
+        scenario=s, setup=setup, model=model,
         plant=Plant(model, dt, s.plant.integrator, s.plant.substeps, s.plant.dynamics),
-        discrete=DiscreteModel(model, dt),
-        sensor=sensor,
-        estimator=estimator,
-        mpc=make_mpc(s.mpc),
-        allocator=PseudoInverseAllocator.from_config(s.allocation),
-        current=current,
-        noise=noise,
-        ref=ref,
+        sensor=sensor, allocator=allocator, controller=controller, estimator=estimator,
+        current=current, noise=noise,
+        ref=s.trajectory.pose(dt * np.arange(n + controller.preview + 1)),
     )
 
 
-def run(scenario: Scenario, progress: Callable[[int], None] | None = None) -> SimLog:
-    """Simulate the closed loop of ``scenario``; never raises on numerical failure."""
-    loop = build(scenario)
-    return run_loop(loop, progress)
+def simulate(
+    scenario: Scenario, *, controller: Controller | None = None, estimator: Estimator | None = None,
+    progress: Progress | None = None,
+) -> SimLog:
+    """Simulate the closed loop of ``scenario``; never raises on numerical failure.
+
+    ``controller`` / ``estimator``: instances that replace the configured ones (any object
+    with the interface of :mod:`rovtrack.control.base` / :mod:`rovtrack.estimation.base`).
+    ``progress(k)`` is called after every completed step.
+    """
+    return run_loop(build(scenario, controller, estimator), progress)
 
 
-def run_loop(loop: ClosedLoop, progress: Callable[[int], None] | None = None) -> SimLog:
+def run(scenario: Scenario, progress: Progress | None = None) -> SimLog:
+    """:func:`simulate` with the configured components."""
+    return simulate(scenario, progress=progress)
+
+
+def run_loop(loop: ClosedLoop, progress: Progress | None = None) -> SimLog:
     s = loop.scenario
     n, dt = s.sim.n_steps, s.sim.dt
-    log = SimLog.allocate(n)
+    log = SimLog.allocate(n, loop.setup.dims)
     log.config, log.name, log.seed, log.dt, log.n_steps_planned = s.to_yaml(), s.name, s.seed, dt, n
     log.version, log.versions, log.git_commit = __version__, versions(), git_commit()
-    x = np.concatenate([arr(s.initial.eta), arr(s.initial.nu)])
+    x = loop.setup.x0.copy()
     log.x[0] = x
     log.ref[: n + 1] = loop.ref[: n + 1]
-    tau_prev = np.zeros(6)
-    n_done = n
+    oracle = Oracle(loop.setup.dims)
+    truth = dataclasses.replace(loop.setup, oracle=oracle)
+    c_setup = truth if wants_oracle(loop.controller) else loop.setup
+    e_setup = truth if wants_oracle(loop.estimator) else loop.setup
+    loop.controller.reset(c_setup)
+    tau_prev = np.zeros(loop.setup.dims.n_tau)
+    n_done, reason = n, ""
     with np.errstate(all="ignore"):
         for k in range(n):
             try:
-                reason = _step(loop, log, k, x, tau_prev, progress)
+                reason = _step(loop, log, oracle, e_setup, k, x, tau_prev)
             except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
                 # an unforeseen numerical failure ends the run as diverged; the log is kept
                 reason = f"numerical failure: {type(exc).__name__}: {exc}"
             if reason:
-                n_done = k + 1
-                _diverge(log, (k + 1) * dt, reason)
+                n_done = k + (0 if reason.startswith(_AT_START) else 1)
                 break
             x, tau_prev = log.x[k + 1], log.tau[k]
+            if progress is not None:
+                progress(k + 1)
+        else:  # the last state has no next step to check it
+            reason = _check_state(x, loop.ref[n], s.sim.divergence_error)
+    if reason:
+        log.diverged, log.diverged_time = True, n_done * dt
+        log.diverged_reason = reason.removeprefix(_AT_START)
     if n_done < n:
         log.truncate(n_done)
     return log
 
 
+#: a reason found at the start of step k (from the state x(t_k) or its estimate): the run
+#: ends at t_k with k steps logged; otherwise it ends after step k, at t_{k+1}
+_AT_START = "@start:"
+
+
 def _step(
-    loop: ClosedLoop, log: SimLog, k: int, x: Array, tau_prev: Array,
-    progress: Callable[[int], None] | None,
+    loop: ClosedLoop, log: SimLog, oracle: Oracle, e_setup: Setup, k: int, x: Array, tau_prev: Array
 ) -> str:
-    """Control step k: measure, solve, allocate, integrate, estimate; logs row k and state
-    k + 1. Returns the reason the run ends here, or ``""``."""
+    """Control step k: measure, estimate, control, allocate, integrate; logs row k and the
+    state k + 1. Returns the reason the run ends here, or ``""``."""
     s = loop.scenario
-    dt, N = s.sim.dt, s.mpc.horizon
-    est, model, mpc = loop.estimator, loop.discrete, loop.mpc
-    F = loop.sensor.F
+    dt = s.sim.dt
+    if k > 0 and not np.isfinite(x).all():
+        return _AT_START + "non-finite true state"
+    noise = loop.noise[k]
+    oracle.x[...] = x
+    oracle.current_body[...] = loop.model.nu_c_body(x[:6], loop.current[k])
+    np.multiply(loop.sensor.F, noise, out=oracle.noise)
     t0 = time.perf_counter()
-    y = loop.sensor.measure(x, loop.noise[k])
-    xh, dh = est.x_hat, est.d_hat
-    log.x_hat[k], log.d_hat[k] = xh, dh
+    y = loop.sensor.measure(x, noise)
+    try:
+        est = (loop.estimator.reset(e_setup, y) if k == 0
+               else loop.estimator.make_step(k * dt, y, tau_prev))
+    except KinematicSingularityError:
+        return _AT_START + "estimated pitch at the +-90 deg singularity"
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        return _AT_START + f"numerical failure: {type(exc).__name__}: {exc}"
+    except Exception as exc:  # the estimator's failure ends the run, the log is kept
+        return _AT_START + f"estimator failed: {type(exc).__name__}: {exc}"
+    if k > 0:
+        reason = _check_estimate(x, est, s.sim.divergence_error) or _check_state(
+            x, loop.ref[k], s.sim.divergence_error
+        )
+        if reason:
+            return _AT_START + reason
+    log.t[k] = k * dt
+    log.x_hat[k], log.d_hat[k], log.y[k] = est.x, est.current, y
+    log.record_info(k, est.info, log.estimator_info)
+    preview = loop.controller.preview
     reason = ""
     try:
-        model.update(xh, dh)
+        out = loop.controller.make_step(k * dt, est, loop.ref[k + 1 : k + 1 + preview], tau_prev)
     except KinematicSingularityError:
-        reason = "estimated pitch at the +-90 deg singularity"
-    if reason:
-        res = None
-        h = np.zeros(6)
-    else:
-        offset = F * loop.noise[k] if mpc.noise_in_cost else None
-        res = mpc.solve(model, xh, dh, tau_prev, loop.ref[k + 1 : k + 1 + N], offset)
-        h = res.h
-    tau = tau_prev + h
+        out, reason = Command(tau_prev), "estimated pitch at the +-90 deg singularity"
+    except Exception as exc:  # a controller's failure ends the run, the log is kept
+        out, reason = Command(tau_prev), f"controller failed: {type(exc).__name__}: {exc}"
+    cmd = out if isinstance(out, Command) else Command(np.asarray(out, dtype=np.float64))
+    tau = cmd.tau
     F_p = loop.allocator.allocate(tau)
-    t1 = time.perf_counter()
-    log.t[k] = k * dt
-    log.y[k], log.h[k], log.tau[k], log.thrust[k] = y, h, tau, F_p
-    log.current[k] = loop.current[k]
-    log.current_body[k] = loop.model.nu_c_body(x[:6], loop.current[k])
-    if res is not None:
-        log.qp_status[k], log.qp_iterations[k], log.qp_time[k] = (
-            res.status, res.iterations, res.solve_time,
-        )
+    log.step_time[k] = time.perf_counter() - t0
+    log.tau[k], log.thrust[k] = tau, F_p
+    if cmd.h is None:
+        np.subtract(tau, tau_prev, out=log.h[k])
     else:
-        log.qp_status[k] = 2
+        log.h[k] = cmd.h
+    log.record_info(k, cmd.info, log.controller_info)
+    log.current[k] = loop.current[k]
+    log.current_body[k] = oracle.current_body
     if reason:
-        log.step_time[k] = t1 - t0
+        log.qp_status[k] = QP_FAILED
         return reason
     try:
-        x_next = loop.plant.step(x, loop.allocator.generalised_force(F_p), loop.current[k])
+        log.x[k + 1] = loop.plant.step(x, loop.allocator.generalised_force(F_p), loop.current[k])
     except KinematicSingularityError:
-        x_next = np.full(12, np.nan)
-        reason = "pitch reached the +-90 deg kinematic singularity"
-    log.x[k + 1] = x_next
-    t2 = time.perf_counter()
-    if not reason:
-        k_next = min(k + 1, len(loop.current) - 1)
-        d_next = loop.model.nu_c_body(x_next[:6], loop.current[k_next])
-        est.update(y, tau, model, x_next, d_next)
-    t3 = time.perf_counter()
-    log.step_time[k] = (t1 - t0) + (t3 - t2)
-    if progress is not None:
-        progress(k + 1)
-    if not reason:
-        reason = _check(x_next, est, loop.ref[k + 1], s.sim.divergence_error)
-    return reason
-
-
-def _check(x: Array, est: Estimator, ref: Array, limit: float) -> str:
-    if not np.isfinite(x).all():
-        return "non-finite true state"
-    if not (np.isfinite(est.x_hat).all() and np.isfinite(est.d_hat).all()):
-        return "non-finite estimate"
-    e_est = math.hypot(est.x_hat[0] - x[0], est.x_hat[1] - x[1], est.x_hat[2] - x[2])
-    if e_est > limit:
-        return f"position estimate more than sim.divergence_error = {limit:g} m off the vehicle"
-    if abs(math.cos(x[4])) < COS_THETA_MIN:
         return "pitch reached the +-90 deg kinematic singularity"
-    err = math.hypot(x[0] - ref[0], x[1] - ref[1], x[2] - ref[2])
-    if err > limit:
-        return f"position error beyond sim.divergence_error = {limit:g} m"
     return ""
 
 
-def _diverge(log: SimLog, t: float, reason: str) -> None:
-    log.diverged, log.diverged_time, log.diverged_reason = True, t, reason
+def _check_estimate(x: Array, est: Estimate, limit: float) -> str:
+    if not (np.isfinite(est.x).all() and np.isfinite(est.current).all()):
+        return "non-finite estimate"
+    xh = est.x
+    if math.hypot(xh[0] - x[0], xh[1] - x[1], xh[2] - x[2]) > limit:
+        return f"position estimate more than sim.divergence_error = {limit:g} m off the vehicle"
+    return ""
+
+
+def _check_state(x: Array, ref: Array, limit: float) -> str:
+    if not np.isfinite(x).all():
+        return "non-finite true state"
+    if abs(math.cos(x[4])) < COS_THETA_MIN:
+        return "pitch reached the +-90 deg kinematic singularity"
+    if math.hypot(x[0] - ref[0], x[1] - ref[1], x[2] - ref[2]) > limit:
+        return f"position error beyond sim.divergence_error = {limit:g} m"
+    return ""

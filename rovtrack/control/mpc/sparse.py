@@ -29,7 +29,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from rovtrack._types import Array, arr
-from rovtrack.control.mpc.condensed import QP_FAILED, MpcConfig, MpcResult, finish, piqp_settings
+from rovtrack.control.mpc.common import QP_FAILED, MpcConfig, MpcResult, finish, piqp_settings
 from rovtrack.model.discrete import DiscreteModel
 
 NX, NU = 12, 6
