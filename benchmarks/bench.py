@@ -412,12 +412,13 @@ def bench_throughput(rep: Report, n_runs: int, workers: int) -> None:
     how = "concurrent.futures.ProcessPoolExecutor"
     try:
         from rovtrack.experiment.executors import ExecutorKind
-        from rovtrack.experiment.sweep import monte_carlo_plan, run_sweep
+        from rovtrack.experiment.sweep.engine import run_sweep
+        from rovtrack.experiment.sweep.spec import monte_carlo_plan
     except ImportError:
         run_sweep = None  # type: ignore[assignment]
     wall = math.nan
     if run_sweep is not None:
-        how = "rovtrack.experiment.sweep.run_sweep, local executor"
+        how = "rovtrack.experiment.sweep.engine.run_sweep, local executor"
         try:
             plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
             with tempfile.TemporaryDirectory() as tmp:

@@ -168,15 +168,16 @@ def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> N
 def _monte_carlo(
     config: Path, seeds: str, set_: list[str], out: Path | None, workers: int | None, quiet: bool
 ) -> None:
-    from rovtrack.experiment import sweep
+    from rovtrack.experiment.sweep.engine import run_sweep
+    from rovtrack.experiment.sweep.spec import monte_carlo_plan, parse_seeds
 
     try:
-        plan = sweep.monte_carlo_plan(config, sweep.parse_seeds(seeds), set_)
+        plan = monte_carlo_plan(config, parse_seeds(seeds), set_)
     except ConfigError as exc:
         raise _fail_config(exc) from None
     # beside, not inside, the single run's folder: its metrics.csv has one row per seed
     out_dir = _check_out_dir(out if out is not None else Path("results") / f"{config.stem}_seeds")
-    result = sweep.run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
+    result = run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
     if not quiet:
         _sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max", "diverged"))
     raise typer.Exit(code=1 if result.n_error else 0)
@@ -204,18 +205,20 @@ def sweep_cmd(
 
     Exit code 1 if any point raised (recorded in its row; re-running retries it).
     """
-    from rovtrack.experiment import sweep
+    from rovtrack.experiment.sweep.engine import run_sweep
+    from rovtrack.experiment.sweep.spec import load_sweep
+    from rovtrack.experiment.sweep.tables import MAIN_METRIC
 
     if scheduler is not None and executor is not ExecutorKind.dask:
         err_console.print("[red]error:[/red] --scheduler needs --executor dask", highlight=False)
         raise typer.Exit(code=2)
     try:
-        plan = sweep.load_sweep(sweep_file)
+        plan = load_sweep(sweep_file)
     except ConfigError as exc:
         raise _fail_config(exc) from None
     out_dir = _check_out_dir(out if out is not None else Path("results") / "sweeps" / sweep_file.stem)
     try:
-        result = sweep.run_sweep(
+        result = run_sweep(
             plan, out_dir, executor=executor, workers=workers, scheduler=scheduler,
             keep_logs=keep_logs, console=None if quiet else err_console,
         )
@@ -225,12 +228,12 @@ def sweep_cmd(
                           f"{type(exc).__name__}: {escape(str(exc))}", highlight=False)
         raise typer.Exit(code=1) from None
     if not quiet:
-        _sweep_summary(result, (sweep.MAIN_METRIC,))
+        _sweep_summary(result, (MAIN_METRIC,))
     raise typer.Exit(code=1 if result.n_error else 0)
 
 
 def _sweep_summary(result: object, names: tuple[str, ...]) -> None:
-    from rovtrack.experiment.sweep import SweepResult
+    from rovtrack.experiment.sweep.engine import SweepResult
 
     assert isinstance(result, SweepResult)
     s = result.summary

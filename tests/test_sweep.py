@@ -15,8 +15,9 @@ from typer.testing import CliRunner
 
 from rovtrack.cli import app
 from rovtrack.config import ConfigError, load_scenario
-from rovtrack.experiment import sweep
+from rovtrack.experiment import resume
 from rovtrack.experiment.executors import ExecutorKind
+from rovtrack.experiment.sweep import engine, spec, tables
 from rovtrack.sim import metrics
 from rovtrack.sim.loop import run
 
@@ -34,7 +35,7 @@ def base():
 
 def small_plan(base, seeds=(0, 1), horizons=(5, 10), **kw):
     grid = {"mpc.horizon": list(horizons), "seed": list(seeds)}
-    return sweep.plan(base, grid, SHORT, "test", code="test", **kw)
+    return spec.plan(base, grid, SHORT, "test", code="test", **kw)
 
 
 def _write_sweep(tmp_path: Path, grid: dict, **extra) -> Path:
@@ -48,13 +49,13 @@ def _write_sweep(tmp_path: Path, grid: dict, **extra) -> Path:
 
 def test_points_resolve_like_set_overrides(base):
     # the .kind key is applied first, so current.velocity sets the constant current's field
-    p = sweep.plan(base, {"current.kind": ["constant"]}, {"current.velocity": [0.1, 0, 0]},
+    p = spec.plan(base, {"current.kind": ["constant"]}, {"current.velocity": [0.1, 0, 0]},
                    code="t")
     assert p.points[0].scenario.current.velocity == [0.1, 0.0, 0.0]
     # and for kind none the same fixed key is an error naming it
     with pytest.raises(ConfigError, match="fixed key 'current.velocity'"):
-        sweep.plan(base, {"current.kind": ["none"]}, {"current.velocity": 0.1}, code="t")
-    p = sweep.plan(base, {"current.kind": ["none", "constant"], "mpc.horizon": [3, 7]}, SHORT,
+        spec.plan(base, {"current.kind": ["none"]}, {"current.velocity": 0.1}, code="t")
+    p = spec.plan(base, {"current.kind": ["none", "constant"], "mpc.horizon": [3, 7]}, SHORT,
                    code="t")
     assert [pt.params for pt in p.points] == [
         {"current.kind": k, "mpc.horizon": n} for k in ("none", "constant") for n in (3, 7)
@@ -68,8 +69,8 @@ def test_points_resolve_like_set_overrides(base):
 
 def test_key_depends_on_config_and_code(base):
     a = small_plan(base).points[0]
-    assert sweep.point_key(a.scenario, "test") == a.key
-    assert sweep.point_key(a.scenario, "other") != a.key
+    assert resume.run_key(a.scenario, "test") == a.key
+    assert resume.run_key(a.scenario, "other") != a.key
     b = small_plan(base).points[1]
     assert b.key != a.key
 
@@ -78,23 +79,23 @@ def test_key_depends_on_config_and_code(base):
     ("text", "seeds"), [("0:3", [0, 1, 2]), ("5", [5]), ("1,4,9", [1, 4, 9]), ("2:4", [2, 3])]
 )
 def test_parse_seeds(text, seeds):
-    assert sweep.parse_seeds(text) == seeds
+    assert spec.parse_seeds(text) == seeds
 
 
 @pytest.mark.parametrize("text", ["3:3", "a:b", "-1:2", "1,x"])
 def test_parse_seeds_rejects(text):
     with pytest.raises(ConfigError):
-        sweep.parse_seeds(text)
+        spec.parse_seeds(text)
 
 
 def test_ci95_against_scipy():
     x = np.array([1.0, 2.5, 2.0, 4.0, np.nan])
-    n, mean, std, lo, hi = sweep.ci95(x)
+    n, mean, std, lo, hi = tables.ci95(x)
     f = x[np.isfinite(x)]
     assert n == 4 and mean == pytest.approx(f.mean()) and std == pytest.approx(f.std(ddof=1))
     ref = stats.t.interval(0.95, 3, loc=f.mean(), scale=stats.sem(f))
     assert (lo, hi) == pytest.approx(ref)
-    assert math.isnan(sweep.ci95([3.0])[2])
+    assert math.isnan(tables.ci95([3.0])[2])
 
 
 # --------------------------------------------------------------------------- validation
@@ -140,15 +141,32 @@ def test_bad_sweep_file(tmp_path, doc, needle):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        (f"base: {BASE}\ngrid: {{seed: [0]}}\ngrid: {{seed: [1]}}\n", "duplicate key 'grid'"),
+        ("- base\n- grid\n", "the file must hold a mapping with base and grid"),
+        ("", "the file must hold a mapping with base and grid"),
+        ("base: [\n", "not valid YAML"),
+    ],
+)
+def test_sweep_file_is_read_strictly(tmp_path, text, needle):
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=needle) as err:
+        spec.load_sweep(f, code="t")
+    assert err.value.source == str(f)
+
+
 def test_grid_range(tmp_path):
     f = _write_sweep(tmp_path, {"seed": {"range": [2, 8, 3]}, "mpc.horizon": [4]})
-    p = sweep.load_sweep(f, code="t")
+    p = spec.load_sweep(f, code="t")
     assert [pt.params for pt in p.points] == [{"seed": 2, "mpc.horizon": 4},
                                               {"seed": 5, "mpc.horizon": 4}]
 
 
 def test_base_is_relative_to_the_sweep_file():
-    p = sweep.load_sweep(ROOT / "configs" / "sweeps" / "spiral_horizon.yaml", code="t")
+    p = spec.load_sweep(ROOT / "configs" / "sweeps" / "spiral_horizon.yaml", code="t")
     assert len(p.points) == 3 * 2 * 4
     assert p.points[0].scenario.name == "tuned_spiral_random"
     assert p.points[0].scenario.provenance.label == "tuned"
@@ -164,12 +182,12 @@ def _metrics_only(df: pd.DataFrame) -> pd.DataFrame:
 def test_dask_local_cluster_matches_local_executor(base, tmp_path):
     distributed = pytest.importorskip("distributed")
     p = small_plan(base)
-    local = sweep.run_sweep(p, tmp_path / "local", ExecutorKind.local, workers=2)
+    local = engine.run_sweep(p, tmp_path / "local", ExecutorKind.local, workers=2)
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
         dashboard_address=None,
     ) as cluster:
-        dask = sweep.run_sweep(
+        dask = engine.run_sweep(
             p, tmp_path / "dask", ExecutorKind.dask, scheduler=cluster.scheduler_address
         )
     assert local.computed == dask.computed == 4
@@ -192,12 +210,12 @@ def test_interrupted_sweep_resumes_without_recomputing(base, tmp_path):
     out = tmp_path / "out"
     done: list[str] = []
     first = small_plan(base, seeds=(0,))  # "interrupted": only part of the grid ran
-    r = sweep.run_sweep(first, out, workers=2, on_point=lambda rec: done.append(rec["key"]))
+    r = engine.run_sweep(first, out, workers=2, on_point=lambda rec: done.append(rec.key))
     assert r.computed == 2 and sorted(done) == sorted(pt.key for pt in first.points)
 
     full = small_plan(base, seeds=(0, 1))
     done.clear()
-    r = sweep.run_sweep(full, out, workers=2, on_point=lambda rec: done.append(rec["key"]))
+    r = engine.run_sweep(full, out, workers=2, on_point=lambda rec: done.append(rec.key))
     new = {pt.key for pt in full.points} - {pt.key for pt in first.points}
     assert r.computed == 2 and r.skipped == 2 and set(done) == new
     table = r.table
@@ -207,7 +225,7 @@ def test_interrupted_sweep_resumes_without_recomputing(base, tmp_path):
     files = {f.name: f.stat().st_mtime_ns for f in (out / "points").iterdir()}
     (out / "points" / f"{lost}.json").unlink()
     done.clear()
-    r = sweep.run_sweep(full, out, workers=1, on_point=lambda rec: done.append(rec["key"]))
+    r = engine.run_sweep(full, out, workers=1, on_point=lambda rec: done.append(rec.key))
     assert done == [lost] and r.computed == 1 and r.skipped == 3
     for f in (out / "points").iterdir():
         if f.name != f"{lost}.json":
@@ -215,7 +233,7 @@ def test_interrupted_sweep_resumes_without_recomputing(base, tmp_path):
     pd.testing.assert_frame_equal(_metrics_only(r.table), _metrics_only(table), check_exact=True)
 
     # nothing left: nothing runs
-    r = sweep.run_sweep(full, out, workers=1)
+    r = engine.run_sweep(full, out, workers=1)
     assert r.computed == 0 and r.skipped == 4 and len(r.table) == 4
 
     # a point recorded as raised is retried on the next run
@@ -223,32 +241,32 @@ def test_interrupted_sweep_resumes_without_recomputing(base, tmp_path):
     rec |= {"status": "error", "error": "RuntimeError: boom", "metrics": {}}
     (out / "points" / f"{lost}.json").write_text(json.dumps(rec))
     done.clear()
-    r = sweep.run_sweep(full, out, workers=1, on_point=lambda rec: done.append(rec["key"]))
+    r = engine.run_sweep(full, out, workers=1, on_point=lambda rec: done.append(rec.key))
     assert done == [lost] and r.n_error == 0
 
 
 def test_diverged_and_raising_points_are_recorded(base, tmp_path, monkeypatch):
     # a tiny divergence limit ends the first point's run at its first step
-    p = sweep.plan(base, {"sim.divergence_error": [0.01, 1000.0]}, SHORT, code="t")
-    r = sweep.run_sweep(p, tmp_path, workers=1, keep_logs=True)
+    p = spec.plan(base, {"sim.divergence_error": [0.01, 1000.0]}, SHORT, code="t")
+    r = engine.run_sweep(p, tmp_path, workers=1, keep_logs=True)
     assert list(r.table["status"]) == ["diverged", "ok"]
     assert "sim.divergence_error" in r.table["error"].iloc[0]
     assert r.table["diverged"].tolist() == [1, 0]
     assert all((tmp_path / "runs" / pt.key / "log.h5").is_file() for pt in p.points)
     # asking for logs again re-runs only the point whose log is missing
     (tmp_path / "runs" / p.points[1].key / "log.h5").unlink()
-    r = sweep.run_sweep(p, tmp_path, workers=1, keep_logs=True)
+    r = engine.run_sweep(p, tmp_path, workers=1, keep_logs=True)
     assert r.computed == 1 and (tmp_path / "runs" / p.points[1].key / "log.h5").is_file()
-    assert sweep.run_sweep(p, tmp_path, workers=1).computed == 0
+    assert engine.run_sweep(p, tmp_path, workers=1).computed == 0
 
     # an exception inside a run becomes an error record, not a crash
     def boom(scenario):
         raise RuntimeError("boom")
 
     monkeypatch.setattr("rovtrack.sim.loop.run", boom)
-    rec = sweep.run_point(sweep.PointTask("k", p.points[0].scenario))
-    assert rec["status"] == "error" and "RuntimeError: boom" in rec["error"]
-    assert rec["metrics"] == {}
+    rec = engine.run_point(engine.PointTask("k", p.points[0].scenario))
+    assert rec.status == "error" and "RuntimeError: boom" in rec.error
+    assert rec.data["metrics"] == {}
 
 
 def test_monte_carlo_seeds_cli(tmp_path):

@@ -42,10 +42,10 @@ def git_commit() -> str:
         return "unknown"
 
 
-#: modules (paths relative to the package, prefixes) that only read, present or schedule results: editing them never changes a run,
-#: so they are left out of :func:`source_digest`
-NOT_SIMULATION = ("cli.py", "study/", "experiment/sweep", "experiment/executors.py",
-                  "experiment/plots.py")
+#: modules (paths relative to the package, prefixes) that only read, present or schedule
+#: results: editing them never changes a run, so they are left out of :func:`source_digest`
+NOT_SIMULATION = ("cli.py", "study/", "experiment/sweep/", "experiment/executors.py",
+                  "experiment/plots.py", "experiment/resume.py")
 
 
 @functools.cache
@@ -69,12 +69,6 @@ def code_version() -> str:
     its simulation source and the versions of Python and the numerical packages."""
     deps = ",".join(f"{k}={v}" for k, v in sorted(versions().items()) if k != "rovtrack")
     return f"{version_of('rovtrack')}+src.{source_digest()[:16]}+{deps}"
-
-
-def run_key(config_yaml: str, code: str | None = None) -> str:
-    """Skip/resume key of one run: SHA-256 of the code version and the resolved config."""
-    code = code_version() if code is None else code
-    return hashlib.sha256(f"{code}\n{config_yaml}".encode()).hexdigest()
 
 
 def version_of(package: str) -> str:

@@ -8,15 +8,18 @@ The twelve *tuned* scenarios ``configs/tuned/<stem>.yaml`` (``provenance.label: 
 the paper's settings, docs/tuned.md) run as ``tuned_<stem>`` (:func:`tuned_jobs`).
 Each job writes ``results/<name>/{log.h5, metrics.csv, run.json}``.
 
-**Skipping.** ``run.json`` stores a key: the SHA-256 of the resolved configuration YAML
-(every default filled in, overrides applied) and ``provenance.code_version()``: the rovtrack
+**Skipping.** ``run.json`` is the job's record in the one resume mechanism of
+:mod:`rovtrack.experiment.resume`, which the sweeps use too: it stores the key
+(:func:`~rovtrack.experiment.resume.run_key`: a hash of the resolved configuration YAML, every
+default filled in and overrides applied, and ``provenance.code_version()``: the rovtrack
 version, the versions of Python and the numerical packages and a digest of the simulation
-source (every ``rovtrack/*.py`` except the modules that only read results,
-``provenance.NOT_SIMULATION``); the sweep engine keys its points the same way. A job is
-skipped when its ``run.json`` key matches and its ``log.h5`` and ``metrics.csv`` exist.
-The source digest, rather than the git commit alone, also catches uncommitted edits and
-ignores commits that touch only docs or the report; the git commit is recorded in
-``run.json`` (and in ``log.h5``) for provenance.
+source, every ``rovtrack/*.py`` except the modules that only read or schedule results,
+``provenance.NOT_SIMULATION``) and the status (``ok`` or ``diverged``). A job is skipped when
+its ``run.json`` is done (same key, not an error) and its ``log.h5`` and ``metrics.csv`` exist;
+``run.json`` is removed when a job starts and written when it completes, so an interrupted or
+failed job runs again. The source digest, rather than the git commit alone, also catches
+uncommitted edits and ignores commits that touch only docs or the report; the git commit is
+recorded in ``run.json`` (and in ``log.h5``) for provenance.
 
 **Parallelism.** The sweep engine's local process pool (``executors.open_executor``) with one
 worker per core (``jobs``), each limited to one BLAS/OpenMP thread, so workers do not
@@ -25,7 +28,6 @@ oversubscribe the cores.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -33,12 +35,14 @@ from pathlib import Path
 
 from rovtrack import __version__
 from rovtrack.config import ConfigError, load_scenario
+from rovtrack.experiment import resume
 from rovtrack.experiment.executors import ExecutorKind, default_workers, open_executor
-from rovtrack.experiment.provenance import code_version, run_key
-from rovtrack.sim.log import atomic_write
+from rovtrack.experiment.provenance import code_version
 from rovtrack.study.catalogue import HONEST_OVERRIDES, HONEST_SUFFIX, PAPER_SCENARIOS, TUNED_PREFIX
 
 RUN_FILE = "run.json"
+#: what a job leaves beside its record; it is done only if they exist
+OUTPUTS = ("log.h5", "metrics.csv")
 
 
 @dataclass(frozen=True)
@@ -79,16 +83,8 @@ def tuned_jobs(folder: Path, overrides: Sequence[str] = ()) -> list[Job]:
 
 
 def is_up_to_date(out_dir: Path, key: str) -> bool:
-    try:
-        stored = json.loads((out_dir / RUN_FILE).read_text()).get("key")
-    except (OSError, ValueError, AttributeError):
-        return False
-    return stored == key and (out_dir / "log.h5").is_file() and (out_dir / "metrics.csv").is_file()
-
-
-def _write_run_file(out_dir: Path, record: dict[str, object]) -> None:
-    with atomic_write(out_dir / RUN_FILE) as tmp:
-        tmp.write_text(json.dumps(record, indent=2))
+    """Whether the job in ``out_dir`` ran with ``key`` and left its outputs."""
+    return resume.is_done(out_dir / RUN_FILE, key, [out_dir / f for f in OUTPUTS])
 
 
 def _run_job_task(task: tuple[Job, Path, str]) -> JobResult:
@@ -105,12 +101,12 @@ def _run_job(job: Job, out_dir: Path, key: str) -> JobResult:
         scenario = load_scenario(job.config, list(job.overrides))
         (out_dir / RUN_FILE).unlink(missing_ok=True)
         out = run_to_dir(scenario, out_dir)
-        _write_run_file(out_dir, {
-            "key": key, "name": job.name, "config": str(job.config),
-            "overrides": list(job.overrides), "version": __version__,
-            "git_commit": git_commit(), "code_version": code_version(),
-        })
         m = out.metrics
+        status, reason = ("diverged", out.log.diverged_reason) if m["diverged"] else ("ok", "")
+        resume.write(out_dir / RUN_FILE, resume.Record(key, status, reason, {
+            "name": job.name, "config": str(job.config), "overrides": list(job.overrides),
+            "version": __version__, "git_commit": git_commit(), "code_version": code_version(),
+        }))
         dt = float(m["diverged_time"]) if m["diverged"] else None
         return JobResult(job.name, "ran", time.perf_counter() - t0, "", dt, float(m["err_mean"]))
     except Exception as exc:  # a worker must report, not crash the pool
@@ -142,7 +138,7 @@ def reproduce(
         except ConfigError as exc:
             report(JobResult(job.name, "failed", message="; ".join(str(exc).splitlines())))
             continue
-        key = run_key(scenario.to_yaml(), code)
+        key = resume.run_key(scenario, code)
         if not force and is_up_to_date(out_dir, key):
             report(JobResult(job.name, "skipped", message="config and code unchanged"))
         else:
