@@ -18,7 +18,7 @@ test: install
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest
 
 lint: install
-	$(BIN)/ruff check rovtrack tests benchmarks tools
+	$(BIN)/ruff check rovtrack tests benchmarks tools examples
 	$(BIN)/mypy
 
 clean:
