@@ -1,5 +1,5 @@
 """``python -m rovtrack.config`` prints the config reference (README's table)."""
 
-from rovtrack.config.scenario import config_reference
+from rovtrack.config.reference import config_reference
 
 print(config_reference())
