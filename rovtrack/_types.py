@@ -40,7 +40,6 @@ def _broadcast(n: int) -> Any:
 
 Vec3 = Annotated[list[float], _broadcast(3), Field(min_length=3, max_length=3)]
 Vec6 = Annotated[list[float], _broadcast(6), Field(min_length=6, max_length=6)]
-Vec18 = Annotated[list[float], _broadcast(18), Field(min_length=18, max_length=18)]
 _NonNeg = Annotated[float, Field(ge=0)]
 _Pos = Annotated[float, Field(gt=0)]
 NonNegVec3 = Annotated[list[_NonNeg], _broadcast(3), Field(min_length=3, max_length=3)]

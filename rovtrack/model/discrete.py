@@ -71,7 +71,6 @@ class DiscreteModel:
         self._vals = np.zeros(len(_CD_SRC))
         self._MCD = np.zeros((6, 6))
         self._eye6 = np.eye(6)
-        self._aff = np.zeros(12)
 
     def update(self, x: Array, d: Array) -> DiscreteModel:
         """Evaluate eqs 24-26 at the state ``x`` (12) and body-frame current ``d`` (6)."""

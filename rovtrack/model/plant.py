@@ -54,8 +54,6 @@ class Plant:
         self.integrator = integrator
         self.substeps = substeps
         self.form = form
-        self._k = np.empty((4, 12))
-        self._tmp = np.empty(12)
 
     def f(self, x: Array, tau: Array, v_c: Array, out: Array) -> Array:
         """State derivative ``[J(eta) nu; nu_dot]`` written into ``out``."""

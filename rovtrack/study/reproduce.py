@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 from rovtrack import __version__
@@ -154,7 +154,3 @@ def reproduce(
             else:
                 report(outcome)
     return done
-
-
-def summary_rows(results: Sequence[JobResult]) -> list[dict[str, object]]:
-    return [asdict(r) for r in results]

@@ -31,8 +31,10 @@ from numpy.typing import NDArray
 from rovtrack._types import Array, arr
 from rovtrack.control.mpc.common import QP_FAILED, MpcConfig, MpcResult, finish, piqp_settings
 from rovtrack.model.discrete import DiscreteModel
+from rovtrack.model.setup import Dims
 
-NX, NU = 12, 6
+_DIMS = Dims()
+NX, NU = _DIMS.n_x, _DIMS.n_tau  # state [eta; nu], force tau
 STAGE = NU + NU + NX  # [h, tau, x] per stage
 ROWS = NU + NX  # [tau-row, x-row] per stage
 Index = NDArray[np.intp]
@@ -49,7 +51,6 @@ class SparseMpc:
         lo, hi = cfg.bounds()
         self.lo, self.hi = lo, hi
         n, m = STAGE * N, ROWS * N
-        self.n_var, self.n_eq = n, m
         qy, qu = arr(cfg.Q_y), arr(cfg.Q_u)
         self._qy2 = 2.0 * qy
         # cost: 2 Q_u on h_i, 2 Q_y on the pose of x_{i+1}
