@@ -312,7 +312,7 @@ def report_cmd(
 
 
 def _build_report(results: Path, out: Path | None, configs: Path) -> bool:
-    from rovtrack.study.report import build
+    from rovtrack.study.build import build
 
     try:
         res = build(results, out, configs)

@@ -1,4 +1,4 @@
-"""rovtrack.study.report and rovtrack.study.reproduce on short runs in a temporary folder.
+"""The report (rovtrack.study.build) and rovtrack.study.reproduce on short runs in a temporary folder.
 
 All 18 runs (12 paper scenarios + 6 honest variants) are made once per module with
 ``sim.duration=10`` (the literal noisy runs still diverge inside that window).
@@ -16,7 +16,9 @@ from PIL import Image
 from typer.testing import CliRunner
 
 from rovtrack.cli import app
-from rovtrack.study import report
+from rovtrack.config import load_scenario
+from rovtrack.sim.log import read_h5
+from rovtrack.study import build, catalogue, figures, loading
 from rovtrack.study.reproduce import Job, paper_jobs, reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,9 +35,9 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def built(results: Path) -> report.ReportResult:
-    res = report.build(results, configs=CONFIGS, formats=("png",))
-    assert res.built and res.missing == report.expected_tuned_runs(), res.problems  # no tuned run
+def built(results: Path) -> build.ReportResult:
+    res = build.build(results, configs=CONFIGS, formats=("png",))
+    assert res.built and res.missing == loading.expected_tuned_runs(), res.problems  # no tuned run
     return res
 
 
@@ -59,15 +61,15 @@ def test_reproduce_reports_a_bad_config_without_stopping(tmp_path: Path) -> None
     assert done["ok"].status == "ran"
 
 
-def test_every_output_is_written(built: report.ReportResult) -> None:
+def test_every_output_is_written(built: build.ReportResult) -> None:
     out = built.out
-    for spec in report.FIGURES:
+    for spec in figures.FIGURES:
         assert (out / f"{spec.stem}.png").is_file(), spec
     for name in ("fig_feasibility.png", "table2_spiral.csv", "table2_spiral.md", "table_sine.csv",
                  "table_sine.md", "feasibility.csv", "feasibility.md", "report.md"):
         assert (out / name).is_file(), name
     md = (out / "report.md").read_text()
-    for spec in report.FIGURES:  # every figure embedded, every embedded file present
+    for spec in figures.FIGURES:  # every figure embedded, every embedded file present
         assert f"({spec.stem}.png)" in md
     assert "docs/paper.md" in md and "Interpretation choices" in md
     assert "rms_axis_mean" in md and "err_rms" in md
@@ -77,9 +79,9 @@ def test_every_output_is_written(built: report.ReportResult) -> None:
         assert f"\n| {point} | " in md, point
 
 
-def test_pngs_are_readable_sized_and_not_blank(built: report.ReportResult) -> None:
+def test_pngs_are_readable_sized_and_not_blank(built: build.ReportResult) -> None:
     pngs = [p for p in built.written if p.suffix == ".png"]
-    assert len(pngs) == len(report.FIGURES) + 2  # + feasibility + the literal-ESKF figure
+    assert len(pngs) == len(figures.FIGURES) + 2  # + feasibility + the literal-ESKF figure
     for p in pngs:
         with Image.open(p) as im:
             w, h = im.size
@@ -92,11 +94,11 @@ def test_pngs_are_readable_sized_and_not_blank(built: report.ReportResult) -> No
         assert ink > 0.005, (p.name, ink)
 
 
-def test_tables_set_ours_beside_the_paper(results: Path, built: report.ReportResult) -> None:
+def test_tables_set_ours_beside_the_paper(results: Path, built: build.ReportResult) -> None:
     df = pd.read_csv(built.out / "table2_spiral.csv")
     assert len(df) == 9  # 3 currents x (clean, noisy literal, noisy honest)
     for r in df.itertuples():
-        paper = report.PAPER[("spiral", r.current, r.noise == "with")]
+        paper = catalogue.PAPER[("spiral", r.current, r.noise == "with")]
         assert (r.paper_average_m, r.paper_rms_m) == paper
         m = pd.read_csv(results / r.scenario / "metrics.csv").iloc[0]
         assert r.err_mean_m == pytest.approx(m.err_mean)
@@ -109,7 +111,7 @@ def test_tables_set_ours_beside_the_paper(results: Path, built: report.ReportRes
     assert df[(df.variant == "literal") & (df.noise == "with")].noise_in_cost.all()
 
 
-def test_divergence_is_shown(built: report.ReportResult) -> None:
+def test_divergence_is_shown(built: build.ReportResult) -> None:
     df = pd.read_csv(built.out / "table_sine.csv")
     div = df[df.diverged]
     assert len(div) > 0  # the literal noisy sine diverges within 10 s
@@ -119,7 +121,7 @@ def test_divergence_is_shown(built: report.ReportResult) -> None:
         assert f"at t = {t:g} s" in md
 
 
-def test_feasibility_table_flags_the_sine(built: report.ReportResult) -> None:
+def test_feasibility_table_flags_the_sine(built: build.ReportResult) -> None:
     f = pd.read_csv(built.out / "feasibility.csv")
     sine_y = f[(f.trajectory == "sine") & (f.current == "none") & (f.axis == "Y")].iloc[0]
     assert sine_y.ratio > 3 and sine_y.steps_over > 0
@@ -127,7 +129,7 @@ def test_feasibility_table_flags_the_sine(built: report.ReportResult) -> None:
 
 
 def test_empty_folder_builds_nothing_and_exits_1(tmp_path: Path) -> None:
-    res = report.build(tmp_path, configs=CONFIGS)
+    res = build.build(tmp_path, configs=CONFIGS)
     assert not res.built and len(res.missing) == 18 + 12 and not (tmp_path / "report").exists()
     r = CliRunner().invoke(app, ["report", str(tmp_path / "does-not-exist")])
     assert r.exit_code == 1 and isinstance(r.exception, SystemExit)
@@ -155,9 +157,52 @@ def test_partial_folder_builds_what_it_can(results: Path, tmp_path: Path) -> Non
     assert set(t2[t2.status == "ok"].scenario) == {"spiral_random_clean"}
 
 
-def test_eskf_diagnostic_figure(built: report.ReportResult) -> None:
+def test_eskf_diagnostic_figure(built: build.ReportResult) -> None:
     """The literal-ESKF figure is drawn from the honest noisy spiral runs and embedded (its
     pixels are checked with the others in test_pngs_are_readable_sized_and_not_blank)."""
-    png = built.out / f"{report.ESKF_FIGURE}.png"
+    png = built.out / f"{figures.ESKF_FIGURE}.png"
     assert png in built.written and png.is_file()
-    assert f"({report.ESKF_FIGURE}.png)" in (built.out / "report.md").read_text()
+    assert f"({figures.ESKF_FIGURE}.png)" in (built.out / "report.md").read_text()
+
+
+def test_prose_numbers_come_from_the_runs(results: Path, built: build.ReportResult) -> None:
+    """The measured numbers and quoted settings of report.md's sentences are those of the runs
+    (here 10 s long, not the paper's 100 s / 200 s)."""
+    md = (built.out / "report.md").read_text()
+    assert "## Table 2: spiral (eq 80, 0 <= t < 10 s)" in md  # sim.duration of the stored config
+    assert "## Sine (eq 79, 0 <= t < 10 s)" in md
+    df = pd.concat([pd.read_csv(built.out / f) for f in ("table2_spiral.csv", "table_sine.csv")])
+    clean = df[df.noise == "without"]
+    assert f"grows to {clean.err_max_m.min():.3g} – {clean.err_max_m.max():.3g} m (note 12)" in md
+    div = df[df.diverged].diverged_time_s
+    assert f"(here the first {div.min():g}" in md
+    peaks, true = [], []
+    for cur in catalogue.CURRENTS:
+        log = read_h5(results / f"spiral_{cur}_honest" / "log.h5")
+        peaks.append(np.nanmax(np.linalg.norm(log.d_hat[:, :3], axis=1)))
+        true.append(np.max(np.linalg.norm(log.current_body[:, :3], axis=1)))
+    assert f"peaks at {min(peaks):.2g} – {max(peaks):.2g} m/s" in md
+    assert f"the true current is at most {max(true):.2g} m/s" in md
+    s = load_scenario(CONFIGS / "spiral_none.yaml")
+    ratio = np.square(s.noise.F) / np.asarray(s.estimator.R0)  # type: ignore[union-attr]
+    assert f"`R0` is {ratio.min():.0f}-{ratio.max():.0f}x below the simulated noise variance" in md
+
+
+def test_prose_follows_other_results(tmp_path: Path) -> None:
+    """Other settings, other results: no run diverges, the sine is trackable, the offset can
+    be removed in the paper's 5 s; the report no longer says otherwise."""
+    sets = ("sim.duration=4", "mpc.h_max=[1500, 1500, 1500, 750, 750, 750]",
+            "mpc.Q_y=[10, 10, 10, 1, 1, 1]", "estimator={kind: ideal}")
+    jobs = [Job(n, CONFIGS / f"{n}.yaml", sets) for n in ("sine_none_clean", "sine_none")]
+    assert [r.status for r in reproduce(jobs, tmp_path, n_workers=1)] == ["ran", "ran"]
+    res = build.build(tmp_path, configs=CONFIGS, formats=("png",))
+    md = (res.out / "report.md").read_text()
+    summary = md[md.index("## Summary"):md.index("## Table 2")]
+    assert "diverged; the logged reason" not in summary and "## Diverged runs" not in md
+    assert "0 of 1 runs diverged" in summary
+    assert "every reference is trackable within `|h| <= h_max`" in summary
+    assert "not trackable" not in summary and "cannot be removed" not in summary
+    assert "1 m error costs as much as a 1 N increment" not in summary  # Q_y != Q_u
+    assert "`Q_y = [10, 10, 10, 1, 1, 1]`" in summary and "reaches 8.66 m" in summary  # not "grows"
+    assert "R0" not in summary  # no ESKF
+    assert "0 <= t < 4 s" in md and "mostly the initial transient" not in md

@@ -19,7 +19,7 @@ from rovtrack.cli import app
 from rovtrack.config import load_scenario
 from rovtrack.sim.log import read_h5
 from rovtrack.sim.metrics import compute
-from rovtrack.study import report
+from rovtrack.study import build, catalogue, figures, loading, tables
 from rovtrack.study.reproduce import Job, reproduce, tuned_jobs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,15 +39,15 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def built(results: Path) -> report.ReportResult:
-    res = report.build(results, configs=CONFIGS, formats=("png",))
+def built(results: Path) -> build.ReportResult:
+    res = build.build(results, configs=CONFIGS, formats=("png",))
     assert res.built
     return res
 
 
 def test_tuned_jobs_are_the_twelve_tuned_files() -> None:
     jobs = tuned_jobs(CONFIGS / "tuned")
-    assert [j.name for j in jobs] == report.expected_tuned_runs()
+    assert [j.name for j in jobs] == loading.expected_tuned_runs()
     assert len(jobs) == 12
     for j in jobs:
         s = load_scenario(j.config)
@@ -65,7 +65,7 @@ def test_cli_reproduce_runs_the_tuned_jobs_by_default(tmp_path: Path) -> None:
     assert not (tmp_path / "b" / "tuned_sine_random").exists()
 
 
-def test_tuned_table_numbers_come_from_the_log(results: Path, built: report.ReportResult) -> None:
+def test_tuned_table_numbers_come_from_the_log(results: Path, built: build.ReportResult) -> None:
     df = pd.read_csv(built.out / "table_tuned_spiral.csv")
     assert list(df.scenario) == [f"tuned_spiral_{c}{s}" for c in ("none", "constant", "random")
                                  for s in ("_clean", "")]
@@ -82,32 +82,32 @@ def test_tuned_table_numbers_come_from_the_log(results: Path, built: report.Repo
     assert math.isfinite(row.err_mean_30_m) and row.err_mean_30_m < row.err_mean_m
     lit = pd.read_csv(results / "spiral_none_clean" / "metrics.csv").iloc[0]
     assert row.literal_err_mean_m == pytest.approx(lit.err_mean)
-    assert (row.paper_average_m, row.paper_rms_m) == report.PAPER[("spiral", "none", False)]
+    assert (row.paper_average_m, row.paper_rms_m) == catalogue.PAPER[("spiral", "none", False)]
     assert "Q_y" in row.changes  # provenance.changes of the stored config
     missing = df[~df.scenario.isin([f"tuned_{n}" for n in TUNED])]
     assert (missing.status == "missing").all() and len(missing) == 4
 
 
-def test_report_md_labels_the_tuned_section(built: report.ReportResult) -> None:
+def test_report_md_labels_the_tuned_section(built: build.ReportResult) -> None:
     md = (built.out / "report.md").read_text()
-    assert report.TUNED_TITLE in md and "NOT the paper's settings" in md
-    tuned_part = md[md.index(report.TUNED_TITLE):]
+    assert build.TUNED_TITLE in md and "NOT the paper's settings" in md
+    tuned_part = md[md.index(build.TUNED_TITLE):]
     assert "`tuned_spiral_none_clean`" in tuned_part and "provenance.label: tuned" in tuned_part
     assert "`tuned_spiral_random` | random current | with |" in tuned_part  # a missing row
     assert "(fig_tuned_spiral_errors.png)" in tuned_part and "(fig_tuned_sine_errors.png)" in tuned_part
     df = pd.read_csv(built.out / "table_tuned_sine.csv").set_index("scenario")
     r = df.loc["tuned_sine_none_clean"]
-    assert f"| {report._fmt(r.err_mean_30_m)} |" in tuned_part
-    for stem in report.TUNED_TABLES.values():
+    assert f"| {tables.fmt(r.err_mean_30_m)} |" in tuned_part
+    for stem in tables.TUNED_TABLES.values():
         text = (built.out / f"{stem}.md").read_text()
-        assert text.startswith(report.TUNED_TITLE) and "t ≥ 30 s" in text
+        assert text.startswith(build.TUNED_TITLE) and "t ≥ 30 s" in text
     assert "tuned_spiral_none_clean" in built.found
     assert "tuned_spiral_random" in built.missing  # missing tuned runs are listed
     assert "`tuned_spiral_random`" in md[:md.index("## Summary")]
 
 
-def test_tuned_pngs_are_not_blank(built: report.ReportResult) -> None:
-    for stem in report.TUNED_FIGURES.values():
+def test_tuned_pngs_are_not_blank(built: build.ReportResult) -> None:
+    for stem in figures.TUNED_FIGURES.values():
         p = built.out / f"{stem}.png"
         assert p in built.written
         with Image.open(p) as im:
@@ -139,5 +139,5 @@ def test_report_builds_without_tuned_runs(results: Path, tmp_path: Path) -> None
     assert row.status == "ok" and row.err_mean_m == pytest.approx(m.err_mean)
     assert math.isnan(row.err_mean_30_m)  # needs the log
     md = (out / "report.md").read_text()
-    assert report.TUNED_TITLE in md and "`tuned_spiral_none`" in md and "unreadable" in md
+    assert build.TUNED_TITLE in md and "`tuned_spiral_none`" in md and "unreadable" in md
     assert "tuned spiral figure: no run to draw" in md
