@@ -192,6 +192,24 @@ def test_kinds_come_from_the_registry() -> None:
         assert all(f"'{n}'" in msg for n in names)
         assert field in Scenario.model_fields
     assert load_scenario(NOISY).controller.kind == "mpc"  # the paper's MPC is the default
+    # the unions spelled out for the type checker in registry.py are the registered ones
+    import ast
+    import inspect
+    import typing
+
+    import rovtrack.config.registry as reg
+
+    src = inspect.getsource(reg)
+    tree = ast.parse(src)
+    spelled: dict[str, set[str]] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING":
+            for stmt in node.body:
+                if isinstance(stmt, ast.Assign):
+                    spelled[ast.unparse(stmt.targets[0])] = set(ast.unparse(stmt.value).split(" | "))
+    for name, kinds in (("ControllerConfig", CONTROLLERS), ("EstimatorConfig", ESTIMATORS)):
+        runtime = typing.get_args(typing.get_args(getattr(reg, name))[0])
+        assert {c.__name__ for c in runtime} == {k.config.__name__ for k in kinds} == spelled[name]
 
 
 class _Spy:

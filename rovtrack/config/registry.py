@@ -60,9 +60,9 @@ def _union(kinds: tuple[Kind, ...]) -> Any:
     return Annotated[Union[tuple(k.config for k in kinds)], Field(discriminator="kind")]  # noqa: UP007
 
 
-if TYPE_CHECKING:
-    ControllerConfig = BaseModel
-    EstimatorConfig = BaseModel
+if TYPE_CHECKING:  # the same unions spelled out for the type checker (a test keeps them equal)
+    ControllerConfig = MpcControllerConfig | PythonController
+    EstimatorConfig = EskfConfig | IdealConfig | PythonEstimator
 else:
     ControllerConfig = _union(CONTROLLERS)
     EstimatorConfig = _union(ESTIMATORS)
