@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import datetime as dt
 import io
+import json
 import math
 import os
 import platform
+import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -33,10 +37,13 @@ sys.path.insert(0, str(ROOT))
 
 from rovtrack import __version__  # noqa: E402
 from rovtrack.config import Scenario, load_scenario  # noqa: E402
+from rovtrack.control.base import Command  # noqa: E402
 from rovtrack.control.mpc.common import AUTO_SPARSE_HORIZON, Formulation  # noqa: E402
 from rovtrack.control.mpc.condensed import CondensedMpc  # noqa: E402
 from rovtrack.control.mpc.sparse import SparseMpc  # noqa: E402
-from rovtrack.sim.loop import build, run  # noqa: E402
+from rovtrack.model.discrete import DiscreteModel  # noqa: E402
+from rovtrack.model.setup import Oracle, Setup, wants_oracle  # noqa: E402
+from rovtrack.sim.loop import ClosedLoop, build, run  # noqa: E402
 
 SPIRAL = ROOT / "configs" / "spiral_random_clean.yaml"
 
@@ -97,51 +104,123 @@ def scenario(*sets: str) -> Scenario:
 
 
 # --------------------------------------------------------------------------- 1. control step
-def control_step(s: Scenario, repeats: int) -> dict[str, list[float]]:
-    """Per-part wall times of the control step over ``repeats`` closed-loop runs of ``s``:
-    the loop of ``simulate.run_loop`` with a timer around each part (the plant untimed)."""
-    parts: dict[str, list[float]] = {
-        k: [] for k in ("eskf", "model", "build", "solve", "piqp", "piqp_calls")
-    }
-    total: list[float] = []
+def _start(loop: ClosedLoop) -> tuple[Oracle, Setup]:
+    """What ``run_loop`` does before step 0: the oracle, the setups, ``controller.reset``;
+    returns the oracle and the estimator's setup (its ``reset`` is step 0)."""
+    oracle = Oracle(loop.setup.dims)
+    truth = dataclasses.replace(loop.setup, oracle=oracle)
+    loop.controller.reset(truth if wants_oracle(loop.controller) else loop.setup)
+    return oracle, truth if wants_oracle(loop.estimator) else loop.setup
+
+
+def _interface_run(s: Scenario, parts: dict[str, list[float]]) -> np.ndarray:
+    """One closed-loop run with the loop's own calls, ``estimator.make_step`` +
+    ``controller.make_step`` + ``allocator.allocate``, timed (the plant, the oracle and the
+    measurement untimed; step 0, the estimator's ``reset``, not counted). Returns tau (n, 6)."""
     pc = time.perf_counter
-    for _ in range(repeats):
-        loop = build(s)
-        est, dm, mpc = loop.estimator, loop.discrete, loop.mpc
-        N = s.mpc.horizon
-        x = np.concatenate([np.asarray(s.initial.eta), np.asarray(s.initial.nu)])
-        tau_prev = np.zeros(6)
-        for k in range(s.sim.n_steps):
-            y = loop.sensor.measure(x, loop.noise[k])
-            xh, dh = est.x_hat, est.d_hat
-            t0 = pc()
-            dm.update(xh, dh)
+    loop = build(s)
+    oracle, e_setup = _start(loop)
+    est, ctrl, alloc = loop.estimator, loop.controller, loop.allocator
+    n, dt, preview = s.sim.n_steps, s.sim.dt, ctrl.preview
+    x, tau_prev = loop.setup.x0.copy(), np.zeros(loop.setup.dims.n_tau)
+    taus = np.empty((n, loop.setup.dims.n_tau))
+    for k in range(n):
+        oracle.x[...] = x
+        oracle.current_body[...] = loop.model.nu_c_body(x[:6], loop.current[k])
+        np.multiply(loop.sensor.F, loop.noise[k], out=oracle.noise)
+        y = loop.sensor.measure(x, loop.noise[k])
+        t0 = pc()
+        e = est.reset(e_setup, y) if k == 0 else est.make_step(k * dt, y, tau_prev)
+        t1 = pc()
+        out = ctrl.make_step(k * dt, e, loop.ref[k + 1 : k + 1 + preview], tau_prev)
+        t2 = pc()
+        cmd = out if isinstance(out, Command) else Command(np.asarray(out, dtype=np.float64))
+        F_p = alloc.allocate(cmd.tau)
+        t3 = pc()
+        if k > 0:
+            parts["total"].append(t3 - t0)
+            parts["eskf"].append(t1 - t0)
+            parts["mpc"].append(t2 - t1)
+            parts["alloc"].append(t3 - t2)
+            parts["total_no_alloc"].append(t2 - t0)
+            # qp_iterations == 0: the unconstrained minimiser was feasible, piqp not called
+            called = cmd.info.get("qp_iterations", 0) > 0
+            parts["piqp"].append(cmd.info.get("qp_time", 0.0) if called else 0.0)
+            parts["piqp_calls"].append(float(called))
+        taus[k] = tau_prev = cmd.tau
+        x = loop.plant.step(x, alloc.generalised_force(F_p), loop.current[k])
+    return taus
+
+
+def _parts_run(s: Scenario, parts: dict[str, list[float]]) -> np.ndarray:
+    """The same run with the two components' insides called one by one (the paper's ESKF
+    and MPC: ``EskfEstimator._model`` / ``.filter``, ``IncrementMpc._model`` / ``._qp``), a
+    timer around each part. Returns tau (n, 6), to check it is the run of the interface."""
+    pc = time.perf_counter
+    loop = build(s)
+    oracle, e_setup = _start(loop)
+    est, ctrl, alloc = loop.estimator, loop.controller, loop.allocator
+    n, preview = s.sim.n_steps, ctrl.preview
+    x, tau_prev = loop.setup.x0.copy(), np.zeros(loop.setup.dims.n_tau)
+    taus = np.empty((n, loop.setup.dims.n_tau))
+    truth = ctrl._truth  # the bench breaks the step down
+    for k in range(n):
+        np.multiply(loop.sensor.F, loop.noise[k], out=oracle.noise)
+        y = loop.sensor.measure(x, loop.noise[k])
+        if k == 0:
+            est.reset(e_setup, y)
+        f, em = est.filter, est._model
+        t0 = pc()
+        if k > 0:  # EskfEstimator.make_step
+            em.update(f.x_hat, f.d_hat)  # eqs 24-26 at z(k-1|k-2)
             t1 = pc()
-            qp = mpc.build_qp(dm, xh, dh, tau_prev, loop.ref[k + 1 : k + 1 + N], None)
-            t2 = pc()
-            res = mpc.solve_qp(*qp)
-            t3 = pc()
-            tau = tau_prev + res.h
-            F_p = loop.allocator.allocate(tau)
-            x_next = loop.plant.step(x, loop.allocator.generalised_force(F_p), loop.current[k])
-            t4 = pc()
-            d_next = loop.model.nu_c_body(x_next[:6], loop.current[min(k + 1, len(loop.current) - 1)])
-            est.update(y, tau, dm, x_next, d_next)
-            t5 = pc()
-            for name, a, b in (("model", t0, t1), ("build", t1, t2), ("solve", t2, t3),
-                               ("eskf", t4, t5)):
+            f.update(est._y, tau_prev, em)  # eqs 29-32
+            est._y[...] = y
+        else:
+            t1 = t0
+        t2 = pc()
+        xh, dh = f.x_hat, f.d_hat
+        ctrl._model.update(xh, dh)  # IncrementMpc.make_step
+        t3 = pc()
+        qp = ctrl._qp.build_qp(ctrl._model, xh, dh, tau_prev, loop.ref[k + 1 : k + 1 + preview],
+                               None if truth is None else truth.noise)
+        t4 = pc()
+        res = ctrl._qp.solve_qp(*qp)
+        t5 = pc()
+        if k > 0:
+            for name, a, b in (("eskf_model", t0, t1), ("eskf_filter", t1, t2), ("model", t2, t3),
+                               ("build", t3, t4), ("solve", t4, t5), ("eskf_parts", t0, t2),
+                               ("mpc_parts", t2, t5)):
                 parts[name].append(b - a)
-            # res.iterations == 0: the unconstrained minimiser was feasible, piqp not called
-            parts["piqp"].append(res.solve_time if res.iterations > 0 else 0.0)
-            parts["piqp_calls"].append(float(res.iterations > 0))
-            total.append((t3 - t0) + (t5 - t4))
-            x, tau_prev = x_next, tau
-    parts["total"] = total
+        taus[k] = tau_prev = tau_prev + res.h  # eq 74
+        F_p = alloc.allocate(tau_prev)
+        x = loop.plant.step(x, alloc.generalised_force(F_p), loop.current[k])
+    return taus
+
+
+PARTS = ("total", "eskf", "mpc", "alloc", "total_no_alloc", "piqp", "piqp_calls",
+         "eskf_model", "eskf_filter", "model", "build", "solve", "eskf_parts", "mpc_parts")
+
+
+def control_step(s: Scenario, repeats: int) -> dict[str, list[float]]:
+    """Per-part wall times of the control step over ``repeats`` pairs of closed-loop runs of
+    ``s`` (steps 1 .. n-1): ``total``, ``eskf``, ``mpc``, ``alloc`` from the real interface
+    calls (as ``sim.loop._step`` makes them), ``eskf_model``, ``eskf_filter``, ``model``,
+    ``build``, ``solve`` from a second run calling the components' insides (the same
+    trajectory, checked)."""
+    if s.controller.kind != "mpc" or s.estimator.kind != "eskf":
+        raise ValueError("the control-step benchmark breaks down the paper's MPC and ESKF only")
+    parts: dict[str, list[float]] = {k: [] for k in PARTS}
+    for _ in range(repeats):
+        a, b = _interface_run(s, parts), _parts_run(s, parts)
+        if not np.array_equal(a, b):
+            raise RuntimeError("the step broken into parts no longer gives the interface's tau: "
+                               "update benchmarks/bench.py to the components' insides")
     return parts
 
 
 def bench_control_step(rep: Report, repeats: int) -> dict[str, float]:
-    print(f"\n[1] control step, N = 10, spiral_random_clean (400 steps x {repeats} runs)")
+    print(f"\n[1] control step, N = 10, spiral_random_clean (399 steps x {repeats} runs)")
     out: dict[str, float] = {}
     variants = (
         ("control step N=10 (1 BLAS thread)", ()),
@@ -149,6 +228,16 @@ def bench_control_step(rep: Report, repeats: int) -> dict[str, float]:
          ("mpc.unconstrained_first=false",)),
         ("control step N=10, Q_u = 1e-6 I (bounds active on many steps)", ("mpc.Q_u=1e-6",)),
     )
+    labels = {
+        "eskf": "estimator.make_step (ESKF incl. its model)",
+        "eskf_model": "  ESKF's model A, B, E (eqs 24-26)",
+        "eskf_filter": "  ESKF update (eqs 29-32)",
+        "mpc": "controller.make_step (MPC)",
+        "model": "  MPC's model A, B, E (eqs 24-26)",
+        "build": "  QP build (P, q)",
+        "solve": "  QP solve (Cholesky check, piqp, result)",
+        "alloc": "allocator.allocate (eq 75)",
+    }
     for i, (sec, extra) in enumerate(variants):
         s = scenario("mpc.horizon=10", "mpc.formulation=condensed", *extra)
         with threadpool_limits(1):
@@ -169,8 +258,6 @@ def bench_control_step(rep: Report, repeats: int) -> dict[str, float]:
                 check(med <= T_STEP_MEDIAN) if target else "")
         rep.add(sec, "total: p95", us(q95), f"target 400 us: {q95 / T_STEP_P95:.2f}x",
                 check(q95 <= T_STEP_P95) if target else "")
-        labels = {"eskf": "ESKF update (eqs 29-32)", "model": "model A, B, E (eqs 24-26)",
-                  "build": "QP build (P, q)", "solve": "QP solve (Cholesky check, piqp, result)"}
         for k, label in labels.items():
             m = statistics.median(parts[k])
             rep.add(sec, f"{label}: median / p95", f"{us(m)} / {us(p95(parts[k]))}",
@@ -190,6 +277,165 @@ def bench_control_step(rep: Report, repeats: int) -> dict[str, float]:
                     us(mt), f"{mt / med:.2f}x the 1-thread step", "slow-down with default threads")
             out = {"median": med, "p95": q95}
     return out
+
+
+# --------------------------------------------------------------------------- 1b. before / after
+#: the last commit before the component interfaces (the loop of simulate.py, shared model)
+BASELINE = "3e14873"
+
+#: a worker process measuring the control step with one bench.py (argv[1]) and the rovtrack
+#: on its PYTHONPATH: one closed-loop measurement per line read, one JSON line written
+_WORKER = r"""
+import importlib.util, json, sys
+from threadpoolctl import threadpool_limits
+spec = importlib.util.spec_from_file_location("bench_under_test", sys.argv[1])
+m = importlib.util.module_from_spec(spec)
+sys.modules[spec.name] = m
+spec.loader.exec_module(m)
+import rovtrack
+s = m.scenario("mpc.horizon=10", "mpc.formulation=condensed")
+with threadpool_limits(1):
+    m.control_step(s, 1)  # warm-up
+print("READY " + json.dumps(rovtrack.__file__), flush=True)
+for line in sys.stdin:
+    with threadpool_limits(1):
+        parts = m.control_step(s, 1)
+    print("RESULT " + json.dumps(parts), flush=True)
+"""
+
+
+class _Worker:
+    def __init__(self, root: Path) -> None:
+        env = dict(os.environ, PYTHONPATH=str(root), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", _WORKER, str(root / "benchmarks" / "bench.py")], cwd=root, env=env,
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        )
+        self.module = json.loads(self._read("READY "))
+
+    def _read(self, tag: str) -> str:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            if line.startswith(tag):
+                return line[len(tag):]
+        raise RuntimeError(f"the worker ended (exit code {self.proc.wait()})")
+
+    def measure(self) -> dict[str, list[float]]:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write("go\n")
+        self.proc.stdin.flush()
+        parts: dict[str, list[float]] = json.loads(self._read("RESULT "))
+        return parts
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        try:
+            self.proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+
+
+def _git(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, check=False)
+
+
+def resolve_baseline(arg: str | None) -> tuple[str | None, str]:
+    """The commit to compare with (full hash) or None, and why it is skipped."""
+    commit = BASELINE if arg is None else arg
+    if commit.lower() in ("", "none", "off"):
+        return None, "--baseline none"
+    try:
+        r = _git("rev-parse", "--verify", "--quiet", f"{commit}^{{commit}}")
+    except OSError as exc:
+        return None, f"git not available ({exc})"
+    if r.returncode != 0:
+        return None, f"commit {commit} not found ({ROOT} is not a git checkout holding it)"
+    return r.stdout.strip(), ""
+
+
+def bench_before_after(rep: Report, baseline: str | None, rounds: int) -> None:
+    sec = "control step, before vs after the component interfaces"
+    commit, why = resolve_baseline(baseline)
+    print(f"\n[1b] {sec}: N = 10, 1 BLAS thread, {rounds} rounds")
+    if commit is None:
+        rep.add(sec, "old commit vs this tree", "skipped", "", why)
+        return
+    short = commit[:7]
+    tmp = Path(tempfile.mkdtemp(prefix=f"rovtrack-baseline-{short}-"))
+    workers: list[_Worker] = []
+    try:
+        r = _git("worktree", "add", "--detach", str(tmp), commit)
+        if r.returncode != 0:
+            rep.add(sec, "old commit vs this tree", "skipped", "",
+                    f"git worktree add failed: {r.stderr.strip()}")
+            return
+        try:
+            old = _Worker(tmp)
+            workers.append(old)
+            new = _Worker(ROOT)
+            workers.append(new)
+            for w, where in ((old, tmp), (new, ROOT)):
+                if not Path(w.module).resolve().is_relative_to(where.resolve()):
+                    raise RuntimeError(f"a worker imported {w.module}, not the rovtrack of {where}")
+            old_p: dict[str, list[float]] = {}
+            new_p: dict[str, list[float]] = {}
+            ratios = []
+            for i in range(rounds):  # interleaved, in the order old new new old old new ...
+                first, second = (old, new) if i % 2 == 0 else (new, old)
+                a, b = first.measure(), second.measure()
+                o, n = (a, b) if first is old else (b, a)
+                ratios.append(statistics.median(n["total"]) / statistics.median(o["total"]))
+                for d, p in ((old_p, o), (new_p, n)):
+                    for k, v in p.items():
+                        d.setdefault(k, []).extend(v)
+        except Exception as exc:  # the old commit's bench cannot run: say so, go on
+            rep.add(sec, "old commit vs this tree", "skipped", "",
+                    f"baseline {short} failed: {type(exc).__name__}: {exc}")
+            return
+    finally:
+        for w in workers:
+            w.close()
+        if _git("worktree", "remove", "--force", str(tmp)).returncode != 0 and tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+            _git("worktree", "prune")  # forget the removed folder
+
+    def med(p: dict[str, list[float]], k: str) -> float:
+        return statistics.median(p[k]) if p.get(k) else math.nan
+
+    mo, mn, mna = med(old_p, "total"), med(new_p, "total"), med(new_p, "total_no_alloc")
+
+    def verdict(r: float) -> str:
+        return "within 10 %" if r <= 1.10 else "MISSES (more than 10 % slower)"
+
+    spread = (f"median of the {rounds} per-round ratios {statistics.median(ratios):.2f} "
+              f"({min(ratios):.2f} .. {max(ratios):.2f})")
+    rep.add(sec, f"old ({short}): total (ESKF + model + QP build + solve): median", us(mo), "",
+            f"that commit's bench.py control_step, {len(old_p['total'])} steps")
+    rep.add(sec, "new: total (estimator + controller + allocator calls): median", us(mn),
+            f"new/old = {mn / mo:.3f}", f"{verdict(mn / mo)}; {spread}")
+    rep.add(sec, "new: estimator + controller calls (no allocation): median", us(mna),
+            f"new/old = {mna / mo:.3f}", f"{verdict(mna / mo)}; the old total had no allocation")
+    # the interfaces' own cost: the medians of the call and of the sum of its parts (two runs
+    # on the same states, the parts summed step by step)
+    est_over = med(new_p, "eskf") - med(new_p, "eskf_parts")
+    mpc_over = med(new_p, "mpc") - med(new_p, "mpc_parts")
+    rows: tuple[tuple[str, float, float, str], ...] = (
+        ("ESKF update (eqs 29-32)", med(old_p, "eskf"), med(new_p, "eskf_filter"),
+         "old: incl. the truth's nu_c_body for the ideal estimator"),
+        ("ESKF's own model (eqs 24-26)", 0.0, med(new_p, "eskf_model"), "old: shared with the MPC"),
+        ("estimator.make_step minus model, filter", 0.0, est_over, "the call, the Estimate"),
+        ("MPC's model A, B, E (eqs 24-26)", med(old_p, "model"), med(new_p, "model"), ""),
+        ("QP build (P, q)", med(old_p, "build"), med(new_p, "build"), ""),
+        ("QP solve", med(old_p, "solve"), med(new_p, "solve"), ""),
+        ("controller.make_step minus model, build, solve", 0.0, mpc_over,
+         "the call, tau = tau_prev + h (old: untimed), the Command"),
+        ("allocator.allocate (eq 75)", 0.0, med(new_p, "alloc"), "old: not in the total"),
+    )
+    for label, vo, vn, note in rows:
+        rep.add(sec, f"{label}: old / new", f"{us(vo)} / {us(vn)}", f"new - old = {(vn - vo) * 1e6:+,.1f} us",
+                "medians" + (f"; {note}" if note else ""))
 
 
 # --------------------------------------------------------------------------- 2. whole run
@@ -227,7 +473,7 @@ def mpc_step_times(form: Formulation, N: int, steps: int) -> tuple[list[float], 
                  "mpc.unconstrained_first=false")
     log = run(s)
     loop = build(s)
-    dm = loop.discrete
+    dm = DiscreteModel(loop.setup.vehicle, s.sim.dt)  # the MPC's own model
     mpc = CondensedMpc(s.mpc) if form is Formulation.condensed else SparseMpc(s.mpc)
     wall, piqp_t, H = [], [], []
     for k in range(len(log.t)):
@@ -301,7 +547,7 @@ def bench_dompc_one(rep: Report, steps: int, q_u: float, what: str) -> None:
     s = scenario("mpc.horizon=10", "mpc.formulation=condensed", f"mpc.Q_u={q_u}")
     N, T = s.mpc.horizon, s.sim.dt
     loop = build(s)
-    dm = loop.discrete
+    dm = DiscreteModel(loop.setup.vehicle, s.sim.dt)  # the MPC's own model
     x0 = np.concatenate([np.asarray(s.initial.eta), np.asarray(s.initial.nu)])
     d0 = np.array([0.1, -0.1, 0.05, 0, 0, 0])
     dm.update(x0 + np.r_[np.zeros(6), 0.2, 0.1, 0.0, 0, 0, 0.01], d0)  # one operating point
@@ -472,12 +718,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
     ap.add_argument("--markdown", type=Path, help="also write the table (markdown) here")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--baseline", metavar="COMMIT", default=None,
+                    help=f"compare the control step with this commit's, side by side (default "
+                         f"{BASELINE} when this is a git checkout holding it; 'none': skip)")
     args = ap.parse_args(argv)
     q = args.quick
     header = machine()
     print("rovtrack benchmarks\n" + "\n".join("  " + h for h in header))
     rep = Report()
     bench_control_step(rep, repeats=2 if q else 5)
+    bench_before_after(rep, args.baseline, rounds=4 if q else 20)
     bench_whole_run(rep, repeats=3 if q else 7)
     bench_horizons(rep, steps=20 if q else 60)
     bench_dompc(rep, steps=10 if q else 40)
