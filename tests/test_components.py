@@ -309,3 +309,42 @@ def test_example_controller_runs() -> None:
     m = rovtrack.metrics.compute(log, 20.0)
     assert not log.diverged and m["err_mean"] < 5.0  # from 5 m off at t = 0
     assert np.all(np.isfinite(log.controller_info["pose_error"]))
+
+
+def test_an_edited_plugin_changes_the_resume_key(plugin_dir: Path) -> None:
+    from rovtrack.experiment.resume import run_key
+
+    s = load_scenario(plugin_dir / "scenario.yaml")
+    k1 = run_key(s, "code")
+    assert run_key(load_scenario(plugin_dir / "scenario.yaml"), "code") == k1
+    (plugin_dir / "ramp.py").write_text(textwrap.dedent(CONTROLLER) + "\n# edited\n")
+    assert run_key(load_scenario(plugin_dir / "scenario.yaml"), "code") != k1
+
+
+def test_estimator_info_never_fills_the_solver_datasets(tmp_path: Path) -> None:
+    (tmp_path / "est.py").write_text(textwrap.dedent('''
+        import numpy as np
+        from rovtrack import Estimate
+        class Claims:
+            def reset(self, setup, y0):
+                return self.make_step(0.0, y0, None)
+            def make_step(self, t, y, tau_prev):
+                return Estimate(np.r_[y, np.zeros(6)], np.zeros(6), info={"qp_status": 7.0})
+    '''))
+    s = load_scenario(NOISY, ["sim.duration=2", "estimator.kind=python",
+                              f"estimator.target={tmp_path / 'est.py'}:Claims"])
+    log = rovtrack.simulate(s)
+    np.testing.assert_array_equal(log.estimator_info["qp_status"], 7.0)
+    assert np.all(log.qp_status != 7)
+
+
+def test_the_log_names_the_components_that_ran(tmp_path: Path) -> None:
+    from rovtrack.sim.log import write_h5
+
+    s = load_scenario(NOISY, ["sim.duration=2"])
+    log = rovtrack.simulate(s, estimator=_Spy())
+    assert log.components == {
+        "controller": "rovtrack.control.mpc.controller.IncrementMpc",
+        "estimator": f"{__name__}._Spy",
+    }
+    assert read_h5(write_h5(log, tmp_path / "log.h5")).components == log.components

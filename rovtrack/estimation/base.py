@@ -26,7 +26,9 @@ class Estimate:
     """The estimate the controller uses at step k.
 
     ``x`` (12) the state ``[eta; nu]``, ``current`` (6) the body-frame current ``nu_c``
-    (eq 27's ``d``) [m/s], ``P`` an optional covariance, ``info`` floats logged per step
+    (eq 27's ``d``) [m/s], ``P`` an optional covariance whose leading 12x12 block is that of
+    ``x``: when given, the loop logs the NEES ``e^T P^-1 e`` against the truth as
+    ``estimator_info/nees`` (a diagnostic, never fed back); ``info`` floats logged per step
     under ``estimator_info/<name>``.
     """
 

@@ -255,7 +255,8 @@ class EskfEstimator:
     ``z(k|k-1)`` from ``y(0..k-1)`` and ``tau(0..k-1)`` (the predictor form of eqs 29-32);
     ``y(k)`` enters at step k+1. The initial estimate is the scenario's initial pose
     (``x0: initial``) or the first measurement (``x0: measurement``), with zero velocity and
-    current, and covariance ``P0``.
+    current, and covariance ``P0``. Its ``Estimate`` carries no ``P`` (the literal filter's
+    ``P`` is not a consistent covariance, PAPER_NOTES 8, and NEES would cost every step).
     """
 
     def __init__(self, cfg: EskfConfig) -> None:
@@ -269,11 +270,11 @@ class EskfEstimator:
         self.filter = Eskf.from_config(self.cfg, x0)
         self._model = DiscreteModel(setup.vehicle, setup.dt)
         self._y = np.array(y0, dtype=np.float64)
-        return Estimate(self.filter.x_hat, self.filter.d_hat, self.filter.P)
+        return Estimate(self.filter.x_hat, self.filter.d_hat)
 
     def make_step(self, t: float, y: Array, tau_prev: Array) -> Estimate:
         f = self.filter
         self._model.update(f.x_hat, f.d_hat)  # eqs 24-26 at z(k-1|k-2)
         f.update(self._y, tau_prev, self._model)  # z(k|k-1), eqs 29-32
         self._y[...] = y
-        return Estimate(f.x_hat, f.d_hat, f.P)
+        return Estimate(f.x_hat, f.d_hat)

@@ -34,10 +34,20 @@ _CORE = ("key", "status", "error")
 
 def run_key(scenario: Scenario, code: str | None = None) -> str:
     """The resume key of one run: SHA-256 of the code version (default
-    :func:`~rovtrack.experiment.provenance.code_version`) and the resolved scenario, 16 hex
-    digits."""
+    :func:`~rovtrack.experiment.provenance.code_version`), the resolved scenario and the
+    contents of its plug-in files (``kind: python`` targets given as ``FILE.py:Class``: an
+    edited plug-in re-runs), 16 hex digits."""
     code = code_version() if code is None else code
-    return hashlib.sha256(f"{code}\n{scenario.to_yaml()}".encode()).hexdigest()[:16]
+    h = hashlib.sha256(f"{code}\n{scenario.to_yaml()}".encode())
+    for section in (scenario.controller, scenario.estimator):
+        target = getattr(section, "target", None)
+        module = target.rpartition(":")[0] if isinstance(target, str) else ""
+        if module.endswith(".py"):
+            try:
+                h.update(Path(module).read_bytes())
+            except OSError:  # gone since validation: the run itself will say so
+                h.update(b"<unreadable>")
+    return h.hexdigest()[:16]
 
 
 @dataclass(frozen=True)

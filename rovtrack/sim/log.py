@@ -28,7 +28,9 @@ without a QP leaves them 0, 0 and NaN); a controller that raised at step k has
 ``qp_status[k] = 2``.
 
 Root attributes: ``config`` (resolved YAML), ``seed``, ``version``, ``versions`` (JSON),
-``git_commit``, ``schema_version``, ``name``, ``n_steps_planned``, ``dt``, ``diverged``,
+``git_commit``, ``components`` (JSON: the classes of the controller and the estimator that
+ran, e.g. an instance passed to :func:`rovtrack.simulate` in place of the configured one),
+``schema_version``, ``name``, ``n_steps_planned``, ``dt``, ``diverged``,
 ``diverged_time`` (NaN if not), ``diverged_reason``.
 """
 
@@ -91,6 +93,7 @@ class SimLog:
     version: str = ""
     versions: dict[str, str] = field(default_factory=dict)
     git_commit: str = ""
+    components: dict[str, str] = field(default_factory=dict)
     controller_info: dict[str, Array] = field(default_factory=dict)
     estimator_info: dict[str, Array] = field(default_factory=dict)
 
@@ -115,10 +118,11 @@ class SimLog:
         )
 
     def record_info(self, k: int, info: Mapping[str, float], group: dict[str, Array]) -> None:
-        """Store step ``k``'s component ``info``: the :data:`SOLVER_FIELDS` into their
-        datasets, any other key into ``group`` (a series allocated on its first step)."""
+        """Store step ``k``'s component ``info`` into ``group`` (a series allocated on its
+        first step); a controller's :data:`SOLVER_FIELDS` go into their datasets."""
+        solver = group is self.controller_info
         for name, value in info.items():
-            if name in SOLVER_FIELDS:
+            if solver and name in SOLVER_FIELDS:
                 getattr(self, name)[k] = value
                 continue
             series = group.get(name)
@@ -172,6 +176,7 @@ def write_h5(log: SimLog, path: str | Path) -> Path:
         "diverged": log.diverged, "diverged_time": log.diverged_time,
         "diverged_reason": log.diverged_reason, "version": log.version,
         "versions": json.dumps(log.versions), "git_commit": log.git_commit,
+        "components": json.dumps(log.components),
     }
     with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
         for name in _DATASETS:
@@ -196,6 +201,7 @@ def read_h5(path: str | Path) -> SimLog:
             diverged_time=float(a["diverged_time"]), diverged_reason=str(a["diverged_reason"]),
             version=str(a["version"]), versions=json.loads(str(a["versions"])),
             git_commit=str(a["git_commit"]),
+            components=json.loads(str(a["components"])) if "components" in a else {},
         )
     known = {f.name for f in fields(SimLog)}
     return SimLog(**{k: v for k, v in {**arrays, **scalars}.items() if k in known})

@@ -39,7 +39,7 @@ from rovtrack.control.mpc.common import QP_FAILED
 from rovtrack.estimation.base import Estimate, Estimator
 from rovtrack.experiment.provenance import git_commit, versions
 from rovtrack.model.allocation import PseudoInverseAllocator
-from rovtrack.model.kinematics import COS_THETA_MIN, KinematicSingularityError
+from rovtrack.model.kinematics import COS_THETA_MIN, KinematicSingularityError, wrap_angle
 from rovtrack.model.plant import Plant
 from rovtrack.model.sensors import Sensor
 from rovtrack.model.setup import Dims, Oracle, Setup, wants_oracle
@@ -120,6 +120,8 @@ def run_loop(loop: ClosedLoop, progress: Progress | None = None) -> SimLog:
     log = SimLog.allocate(n, loop.setup.dims)
     log.config, log.name, log.seed, log.dt, log.n_steps_planned = s.to_yaml(), s.name, s.seed, dt, n
     log.version, log.versions, log.git_commit = __version__, versions(), git_commit()
+    log.components = {name: f"{type(c).__module__}.{type(c).__qualname__}"
+                      for name, c in (("controller", loop.controller), ("estimator", loop.estimator))}
     x = loop.setup.x0.copy()
     log.x[0] = x
     log.ref[: n + 1] = loop.ref[: n + 1]
@@ -191,6 +193,8 @@ def _step(
     log.t[k] = k * dt
     log.x_hat[k], log.d_hat[k], log.y[k] = est.x, est.current, y
     log.record_info(k, est.info, log.estimator_info)
+    if est.P is not None:  # an offline diagnostic: computed here, never fed back
+        log.record_info(k, {"nees": nees(x, est.x, est.P)}, log.estimator_info)
     preview = loop.controller.preview
     reason = ""
     try:
@@ -219,6 +223,18 @@ def _step(
     except KinematicSingularityError:
         return "pitch reached the +-90 deg kinematic singularity"
     return ""
+
+
+def nees(x: Array, x_hat: Array, P: Array) -> float:
+    """Normalised estimation error squared ``e^T P^-1 e`` of the state (12 degrees of freedom:
+    the leading 12x12 block of ``P``; angle errors wrapped), NaN if ``P`` is singular."""
+    n = len(x_hat)
+    e = x - x_hat
+    e[3:6] = wrap_angle(e[3:6])
+    try:
+        return float(e @ np.linalg.solve(P[:n, :n], e))
+    except np.linalg.LinAlgError:
+        return math.nan
 
 
 def _check_estimate(x: Array, est: Estimate, limit: float) -> str:
