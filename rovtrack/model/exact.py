@@ -154,6 +154,13 @@ def step_function(integrator: Integrator, substeps: int) -> ca.Function:
         return _step_function(integrator, substeps) if fn is None else fn
 
 
+def _fortran(rows: int, cols: int) -> Array:
+    """A zero ``(rows, cols)`` matrix in column-major order over one contiguous 1-D buffer
+    (CasADi reads and writes the non-zeros column by column; its buffer binding wants a
+    contiguous 1-D memoryview, which ``a.reshape(-1, order="A")`` gives without a copy)."""
+    return np.zeros(rows * cols).reshape((rows, cols), order="F")
+
+
 class ExactModel:
     """The plant's step for ``model`` (a controller's or estimator's own vehicle model).
 
@@ -172,19 +179,19 @@ class ExactModel:
         # step(): argument and result buffers bound once (column-major, as CasADi's)
         self._x, self._tau, self._vc = np.zeros(12), np.zeros(6), np.zeros(3)
         self._xn = np.zeros(12)
-        self._A, self._B = np.zeros((12, 12), order="F"), np.zeros((12, 6), order="F")
-        self._E = np.zeros((12, 3), order="F")
+        self._A, self._B, self._E = _fortran(12, 12), _fortran(12, 6), _fortran(12, 3)
         self._eval = self._bind(self._f, (self._x, self._tau, self._vc, self.p),
                                 (self._xn, self._A, self._B, self._E))
         self._rollouts: dict[int, tuple[Any, tuple[Array, ...], tuple[Array, ...]]] = {}
 
     @staticmethod
     def _bind(fn: ca.Function, args: tuple[Array, ...], res: tuple[Array, ...]) -> Any:
+        """Bind the arrays' memory (flat, column-major: see :func:`_fortran`) to ``fn``."""
         buf, evaluate = fn.buffer()
         for i, a in enumerate(args):
-            buf.set_arg(i, memoryview(a))  # type: ignore[arg-type]
+            buf.set_arg(i, memoryview(a.reshape(-1, order="A")))  # type: ignore[arg-type]
         for i, a in enumerate(res):
-            buf.set_res(i, memoryview(a))  # type: ignore[arg-type]
+            buf.set_res(i, memoryview(a.reshape(-1, order="A")))  # type: ignore[arg-type]
         return buf, evaluate
 
     def step(self, x: Array, tau: Array, v_c: Array) -> tuple[Array, Array, Array, Array]:
@@ -203,13 +210,11 @@ class ExactModel:
         entry = self._rollouts.get(N)
         if entry is None:
             roll = self._f.mapaccum("rov_rollout", N, [0], [0])
-            args: tuple[Array, ...] = (
-                np.zeros(12), np.zeros((6, N), order="F"), np.zeros((3, N), order="F"),
-                np.asfortranarray(np.repeat(self.p[:, None], N, axis=1)),
-            )
+            p = _fortran(N_PARAMS, N)
+            p[...] = self.p[:, None]
+            args: tuple[Array, ...] = (np.zeros(12), _fortran(6, N), _fortran(3, N), p)
             res: tuple[Array, ...] = (
-                np.zeros((12, N), order="F"), np.zeros((12, 12 * N), order="F"),
-                np.zeros((12, 6 * N), order="F"), np.zeros((12, 3 * N), order="F"),
+                _fortran(12, N), _fortran(12, 12 * N), _fortran(12, 6 * N), _fortran(12, 3 * N),
             )
             entry = self._rollouts[N] = (self._bind(roll, args, res), args, res)
         (_, evaluate), args, res = entry
