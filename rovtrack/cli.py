@@ -338,3 +338,59 @@ def _build_report(results: Path, out: Path | None, configs: Path) -> bool:
 
 def run() -> None:  # pragma: no cover
     app()
+
+
+# --- exports and editor support (rovtrack.sim.export, rovtrack.config.schema) ----------------------
+
+
+def _fail_input(msg: str) -> typer.Exit:
+    err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
+    return typer.Exit(code=2)
+
+
+@app.command("export")
+def export_cmd(
+    run: Annotated[
+        Path, typer.Argument(help="a run folder (with log.h5) or a log.h5 file", show_default=False)
+    ],
+    format_: Annotated[
+        str | None,
+        typer.Option("--format", help="parquet | csv | mat (default: from the suffix of --out)"),
+    ] = None,
+    out: Annotated[Path | None, typer.Option(help="output file (default: RUN/log.<ext>)")] = None,
+) -> None:
+    """Write a run's log as one tidy table (a row per step: Parquet, or CSV + .meta.json) or a
+    MATLAB struct (.mat), with its provenance (config, seed, versions, commit, divergence)."""
+    from rovtrack.sim.export import ExportError, MissingDependency, export
+
+    try:
+        written = export(run, format_, out)
+    except ExportError as exc:
+        raise _fail_input(str(exc)) from None
+    except MissingDependency as exc:
+        err_console.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False)
+        raise typer.Exit(code=1) from None
+    for p in written:
+        console.print(f"wrote {p}", highlight=False, markup=False, soft_wrap=True)
+
+
+@app.command("schema")
+def schema_cmd(
+    out: Annotated[Path | None, typer.Option(help="output file (default: standard output)")] = None,
+) -> None:
+    """Write the JSON Schema of scenario files (for an editor's YAML language server)."""
+    from rovtrack.config.schema import schema_json
+    from rovtrack.sim.export import ExportError, check_writable
+    from rovtrack.sim.log import atomic_write
+
+    text = schema_json()
+    if out is None:
+        typer.echo(text, nl=False)
+        return
+    try:
+        check_writable(out)
+    except ExportError as exc:
+        raise _fail_input(str(exc)) from None
+    with atomic_write(out) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    console.print(f"wrote {out}", highlight=False, markup=False, soft_wrap=True)
