@@ -13,20 +13,14 @@ The Python API::
     row = rovtrack.metrics.compute(log, s.metrics.t_start)
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("rovtrack")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0+unknown"
-
-from rovtrack.config import ConfigError, Scenario, load_scenario  # noqa: E402
-from rovtrack.control.base import Command, Controller  # noqa: E402
-from rovtrack.estimation.base import Estimate, Estimator  # noqa: E402
-from rovtrack.model.setup import Dims, Oracle, Setup  # noqa: E402
-from rovtrack.sim import metrics  # noqa: E402
-from rovtrack.sim.log import SimLog, read_h5  # noqa: E402
-from rovtrack.sim.loop import simulate  # noqa: E402
+from rovtrack._version import __version__
+from rovtrack.config import ConfigError, Scenario, load_scenario
+from rovtrack.control.base import Command, Controller
+from rovtrack.estimation.base import Estimate, Estimator
+from rovtrack.model.setup import Dims, Oracle, Setup
+from rovtrack.sim import metrics
+from rovtrack.sim.log import SimLog, read_h5
+from rovtrack.sim.loop import simulate
 
 __all__ = [
     "Command", "ConfigError", "Controller", "Dims", "Estimate", "Estimator", "Oracle", "Scenario",

@@ -15,7 +15,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from rovtrack import __version__
+from rovtrack._version import __version__
 from rovtrack.config import ConfigError, load_scenario
 from rovtrack.experiment.executors import ExecutorKind
 

@@ -228,7 +228,7 @@ def tidy(data: LogData) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         else:
             entry["data"] = _json_value(a)
         entries[name] = entry
-    from rovtrack import __version__
+    from rovtrack._version import __version__
 
     dt = data.attrs.get("dt")
     meta = {

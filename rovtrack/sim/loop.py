@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rovtrack import __version__
 from rovtrack._types import Array, arr
+from rovtrack._version import __version__
 from rovtrack.config import Scenario
 from rovtrack.config.registry import build_controller, build_estimator
 from rovtrack.control.base import Command, Controller

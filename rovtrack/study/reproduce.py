@@ -33,7 +33,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from rovtrack import __version__
+from rovtrack._version import __version__
 from rovtrack.config import ConfigError, load_scenario
 from rovtrack.experiment import resume
 from rovtrack.experiment.executors import ExecutorKind, default_workers, open_executor
