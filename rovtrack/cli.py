@@ -1,12 +1,20 @@
 """The ``rovtrack`` command line: thin typer commands that delegate and map errors to exit codes.
 
-Exit codes: 0 success, 2 invalid input (config, overrides, arguments), 1 anything else.
+Exit codes: 0 success, 2 invalid input (config, overrides, arguments, an output folder that
+cannot be written: checked before anything runs), 130 interrupted (Ctrl-C or SIGTERM: what
+completed is written, marked ``interrupted``), 1 anything else.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import tempfile
+import threading
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -49,15 +57,64 @@ def main(
     """rovtrack: run, validate and report closed-loop ROV tracking experiments."""
 
 
-def _check_out_dir(path: Path) -> Path:
-    """An output folder must be a folder, or creatable: exit 2 before anything is written."""
+#: the exit code of an interrupted command (128 + SIGINT, as a shell reports it)
+EXIT_INTERRUPTED = 130
+
+
+def _error(msg: str, code: int = 2) -> typer.Exit:
+    err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
+    return typer.Exit(code=code)
+
+
+def _check_out_dir(path: Path, what: str = "output folder") -> Path:
+    """A folder the command will write must be a folder, or creatable, and writable: exit 2
+    before anything runs. Checked by creating it and a probe file in it (permission bits
+    alone say nothing for root, or on a read-only file system); the probe, and any folder
+    the check created, are removed again."""
     existing = next((p for p in (path, *path.parents) if p.exists()), None)
     if existing is not None and not existing.is_dir():
-        what = "is a file" if existing == path else f"is inside the file {existing}"
-        msg = f"output folder {path} {what}"
-        err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
-        raise typer.Exit(code=2)
+        where = "is a file" if existing == path else f"is inside the file {existing}"
+        raise _error(f"{what} {path} {where}")
+    created = [p for p in (path, *path.parents) if not p.exists()]
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".rovtrack-probe-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        verb = "cannot be created" if not path.is_dir() else "is not writable"
+        raise _error(f"{what} {path} {verb}: {exc.strerror or exc}") from None
+    finally:
+        for p in created:  # deepest first; a folder something else wrote into stays
+            with contextlib.suppress(OSError):
+                p.rmdir()
     return path
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+@contextlib.contextmanager
+def _interruptible() -> Iterator[None]:
+    """While a command runs, SIGTERM interrupts it as SIGINT (Ctrl-C) does (the previous
+    handler is restored after); an interrupt that no inner handler reported exits 130."""
+    installed = threading.current_thread() is threading.main_thread()  # else none can be set
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt) if installed else None
+    try:
+        yield
+    except KeyboardInterrupt:
+        err_console.print("interrupted", highlight=False, markup=False)
+        raise typer.Exit(code=EXIT_INTERRUPTED) from None
+    finally:
+        if installed:  # None: a handler not set from Python; the default is the nearest
+            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
+
+
+def _interrupted(msg: str) -> typer.Exit:
+    """One line on stderr, exit 130."""
+    err_console.print(msg, highlight=False, markup=False)
+    return typer.Exit(code=EXIT_INTERRUPTED)
 
 
 def _fail_config(exc: ConfigError) -> typer.Exit:
@@ -95,27 +152,52 @@ def run_cmd(
         int | None, typer.Option(min=1, help="worker processes for --seeds (default: usable CPUs)")
     ] = None,
 ) -> None:
-    """Run one scenario: writes log.h5 and metrics.csv, prints a summary."""
-    from rovtrack.experiment.runner import run_to_dir
+    """Run one scenario: writes log.h5 and metrics.csv, prints a summary.
+
+    Interrupted (Ctrl-C, SIGTERM): writes the steps completed, marked interrupted; exit 130.
+    """
+    with _interruptible():
+        _run(config, out, set_ or [], quiet, seeds, workers)
+
+
+def _run(
+    config: Path, out: Path | None, set_: list[str], quiet: bool, seeds: str | None,
+    workers: int | None,
+) -> None:
+    from rovtrack.experiment.runner import RunInterrupted, run_to_dir
 
     if seeds is not None:
-        _monte_carlo(config, seeds, set_ or [], out, workers, quiet)
+        _monte_carlo(config, seeds, set_, out, workers, quiet)
         return
     try:
-        scenario = load_scenario(config, set_ or [])
+        scenario = load_scenario(config, set_)
     except ConfigError as exc:
         raise _fail_config(exc) from None
     out_dir = _check_out_dir(out if out is not None else Path("results") / config.stem)
     n = scenario.sim.n_steps
-    if quiet:
-        result = run_to_dir(scenario, out_dir)
-    else:
-        with Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-            TimeRemainingColumn(), console=err_console, transient=True,
-        ) as bar:
-            task = bar.add_task(scenario.name, total=n)
-            result = run_to_dir(scenario, out_dir, progress=lambda k: bar.update(task, completed=k))
+    try:
+        if quiet:
+            result = run_to_dir(scenario, out_dir)
+        else:
+            err_console.print(f"running {scenario.name}: {n} steps of {scenario.sim.dt:g} s",
+                              highlight=False, markup=False)
+            with Progress(
+                TextColumn("[bold]{task.description}"), BarColumn(),
+                TextColumn("{task.completed}/{task.total}"), TimeRemainingColumn(),
+                console=err_console, transient=True,
+            ) as bar:
+                task = bar.add_task(escape(scenario.name), total=n)
+                result = run_to_dir(scenario, out_dir, progress=lambda k: bar.update(task, completed=k))
+    except RunInterrupted as exc:
+        o = exc.output
+        raise _interrupted(
+            f"interrupted at t = {o.log.n * scenario.sim.dt:g} s after {o.log.n} of {n} steps: "
+            f"wrote {o.log_path} and {o.metrics_path} (marked interrupted)"
+        ) from None
+    except KeyboardInterrupt:
+        raise _interrupted("interrupted before the first step: nothing written") from None
+    except OSError as exc:  # the folder was checked; e.g. the disk filled up during the run
+        raise _error(f"could not write the results to {out_dir}: {exc}", code=1) from None
     if not quiet:
         _summary(result.metrics, result.log.qp_status, result.log.diverged_reason)
         console.print(f"wrote {result.log_path} and {result.metrics_path}")
@@ -134,11 +216,10 @@ def plot(
     try:
         log = read_h5(path)
     except (OSError, KeyError) as exc:
-        msg = f"{path}: not a readable rovtrack log ({exc})"
-        err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
-        raise typer.Exit(code=2) from None
-    for p in plot_run(log, _check_out_dir(out) if out is not None else path.parent):
-        console.print(f"wrote {p}")
+        raise _error(f"{path}: not a readable rovtrack log ({exc})") from None
+    with _interruptible():
+        for p in plot_run(log, _check_out_dir(out if out is not None else path.parent)):
+            console.print(f"wrote {p}")
 
 
 def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> None:
@@ -168,7 +249,7 @@ def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> N
 def _monte_carlo(
     config: Path, seeds: str, set_: list[str], out: Path | None, workers: int | None, quiet: bool
 ) -> None:
-    from rovtrack.experiment.sweep.engine import run_sweep
+    from rovtrack.experiment.sweep.engine import SweepInterrupted, run_sweep
     from rovtrack.experiment.sweep.spec import monte_carlo_plan, parse_seeds
 
     try:
@@ -177,7 +258,10 @@ def _monte_carlo(
         raise _fail_config(exc) from None
     # beside, not inside, the single run's folder: its metrics.csv has one row per seed
     out_dir = _check_out_dir(out if out is not None else Path("results") / f"{config.stem}_seeds")
-    result = run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
+    try:
+        result = run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
+    except SweepInterrupted as exc:
+        raise _sweep_interrupted(exc) from None
     if not quiet:
         _sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max", "diverged"))
     raise typer.Exit(code=1 if result.n_error else 0)
@@ -203,9 +287,18 @@ def sweep_cmd(
 ) -> None:
     """Run every combination of a grid of overrides over a base scenario (resumable).
 
-    Exit code 1 if any point raised (recorded in its row; re-running retries it).
+    Exit code 1 if any point raised (recorded in its row; re-running retries it); 130 if
+    interrupted (the points that completed are kept and tabled; re-running resumes).
     """
-    from rovtrack.experiment.sweep.engine import run_sweep
+    with _interruptible():
+        _sweep(sweep_file, out, executor, scheduler, workers, keep_logs, quiet)
+
+
+def _sweep(
+    sweep_file: Path, out: Path | None, executor: ExecutorKind, scheduler: str | None,
+    workers: int | None, keep_logs: bool, quiet: bool,
+) -> None:
+    from rovtrack.experiment.sweep.engine import SweepInterrupted, run_sweep
     from rovtrack.experiment.sweep.spec import load_sweep
     from rovtrack.experiment.sweep.tables import MAIN_METRIC
 
@@ -222,6 +315,8 @@ def sweep_cmd(
             plan, out_dir, executor=executor, workers=workers, scheduler=scheduler,
             keep_logs=keep_logs, console=None if quiet else err_console,
         )
+    except SweepInterrupted as exc:
+        raise _sweep_interrupted(exc) from None
     except (OSError, TimeoutError) as exc:  # e.g. no Dask scheduler at --scheduler
         where = f" (scheduler {scheduler})" if scheduler else ""
         err_console.print(f"[red]error:[/red] the executor failed{escape(where)}: "
@@ -230,6 +325,19 @@ def sweep_cmd(
     if not quiet:
         _sweep_summary(result, (MAIN_METRIC,))
     raise typer.Exit(code=1 if result.n_error else 0)
+
+
+def _sweep_interrupted(exc: object) -> typer.Exit:
+    from rovtrack.experiment.sweep.engine import SweepInterrupted
+
+    assert isinstance(exc, SweepInterrupted)
+    r = exc.result
+    done = r.skipped + r.computed
+    tables = ", ".join(str(p) for p in r.files.values()) or "no tables"
+    return _interrupted(
+        f"interrupted: {r.computed} points computed now, {done} done in all; records kept in "
+        f"{r.out_dir / 'points'}, wrote {tables}; re-run the same command to resume"
+    )
 
 
 def _sweep_summary(result: object, names: tuple[str, ...]) -> None:
@@ -273,28 +381,41 @@ def reproduce_cmd(
 ) -> None:
     """Run the 12 paper scenarios + 6 honest variants (+ the 12 tuned scenarios as
     tuned_<stem>) in parallel (unchanged ones are skipped), then build the report. Exit 1 if
-    a run failed."""
-    from rovtrack.study.reproduce import paper_jobs, reproduce, tuned_jobs
+    a run failed; 130 if interrupted (the finished runs are kept, the report is built from
+    what exists, a re-run resumes)."""
+    from rovtrack.study.reproduce import JobResult, paper_jobs, reproduce, tuned_jobs
 
-    def show(r: object) -> None:
-        from rovtrack.study.reproduce import JobResult
+    done: list[JobResult] = []
 
-        assert isinstance(r, JobResult)
+    def show(r: JobResult) -> None:
+        done.append(r)
         extra = f", diverged at t = {r.diverged_time:g} s" if r.diverged_time is not None else ""
         note = f" ({r.seconds:.1f} s{extra})" if r.status == "ran" else f" ({r.message})"
         console.print(f"{r.status:>7} {r.name}{note}", highlight=False, markup=False)
 
-    job_list = paper_jobs(configs, set_ or [])
-    if tuned:
-        job_list += tuned_jobs(configs / "tuned", set_ or [])
-    done = reproduce(job_list, results, jobs, force, show)
-    failed = [r for r in done if r.status == "failed"]
-    console.print(
-        f"{len(done)} runs: {sum(r.status == 'ran' for r in done)} ran, "
-        f"{sum(r.status == 'skipped' for r in done)} skipped, {len(failed)} failed"
-    )
-    if report:
-        _build_report(results, None, configs)
+    with _interruptible():
+        _check_out_dir(results, "results folder")
+        job_list = paper_jobs(configs, set_ or [])
+        if tuned:
+            job_list += tuned_jobs(configs / "tuned", set_ or [])
+        interrupted = False
+        try:
+            reproduce(job_list, results, jobs, force, show)
+        except KeyboardInterrupt:
+            interrupted = True
+        failed = [r for r in done if r.status == "failed"]
+        summary = (
+            f"{len(done)} runs: {sum(r.status == 'ran' for r in done)} ran, "
+            f"{sum(r.status == 'skipped' for r in done)} skipped, {len(failed)} failed"
+        )
+        if interrupted:
+            summary += f", {sum(r.status == 'interrupted' for r in done)} interrupted"
+        console.print(summary, highlight=False)
+        if report:
+            _build_report(results, None, configs)
+        if interrupted:
+            raise _interrupted(f"interrupted: the finished runs are kept in {results}; "
+                               "re-run the same command to resume")
     raise typer.Exit(code=1 if failed else 0)
 
 
@@ -309,9 +430,13 @@ def report_cmd(
     """Figures 4-13, Table 2, the sine table, the feasibility check, the tuned-scenario
     tables and figures and report.md from the run folders. Builds what exists and lists what
     is missing; exit 1 if no run was found."""
-    if out is not None:
-        _check_out_dir(out)
-    raise typer.Exit(code=0 if _build_report(results, out, configs) else 1)
+    with _interruptible():
+        if out is not None:
+            _check_out_dir(out)
+        elif results.is_dir():  # otherwise there is nothing to report (exit 1 below)
+            _check_out_dir(results / "report")
+        ok = _build_report(results, out, configs)
+    raise typer.Exit(code=0 if ok else 1)
 
 
 def _build_report(results: Path, out: Path | None, configs: Path) -> bool:

@@ -222,7 +222,8 @@ def test_cross_field_checks(tmp_path: Path) -> None:
     assert "mpc.h_max: must be > 0 element-wise (h_min = -h_max" in msg
     msg = str(_error(tmp_path, {"mpc": {"h_min": [0] * 6, "h_max": [1, 1, 1, 1, 1, -1]}}))
     assert "mpc.h_max: must be > h_min element-wise" in msg
-    assert "mpc.Q_u.0: Input should be greater than 0" in str(_error(tmp_path, {"mpc": {"Q_u": 0}}))
+    # a broadcast number is one problem, not six
+    assert "mpc.Q_u: every entry must be > 0 (got 0" in str(_error(tmp_path, {"mpc": {"Q_u": 0}}))
     assert "changes" in str(_error(tmp_path, {"provenance": {"label": "tuned"}}))
     msg = str(_error(tmp_path, {"metrics": {"t_start": 1e4}}))
     assert "metrics.t_start: 10000 s is not before the end of the run" in msg
@@ -231,14 +232,14 @@ def test_cross_field_checks(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("extra", "path", "text"),
     [
-        ({"noise": {"F": float("nan")}}, "noise.F.0", "finite number"),
+        ({"noise": {"F": float("nan")}}, "noise.F", "every entry must be a finite number"),
         ({"initial": {"eta": [0, 0, 0, 0, 0, float("inf")]}}, "initial.eta.5", "finite number"),
         ({"trajectory": {"kind": "spiral", "omega": float("nan")}}, "trajectory.omega", "finite"),
         ({"vehicle": {"m": float("nan")}}, "vehicle.m", "finite number"),
-        ({"noise": {"F": -0.1}}, "noise.F.0", "greater than or equal to 0"),
-        ({"current": {"kind": "random", "sigma": -0.3}}, "current.sigma.0", "greater than or equal"),
-        ({"estimator": {"R0": 0}}, "estimator.R0.0", "greater than 0"),
-        ({"mpc": {"h_max": float("nan")}}, "mpc.h_max.0", "not NaN"),
+        ({"noise": {"F": -0.1}}, "noise.F", "every entry must be >= 0 (got -0.1)"),
+        ({"current": {"kind": "random", "sigma": -0.3}}, "current.sigma", "every entry must be >= 0"),
+        ({"estimator": {"R0": 0}}, "estimator.R0", "every entry must be > 0"),
+        ({"mpc": {"h_max": float("nan")}}, "mpc.h_max", "every entry: must be a number or +-inf, not NaN"),
         ({"mpc": {"horizon": True}}, "mpc.horizon", "valid integer"),
         ({"seed": "3"}, "seed", "valid integer"),
         ({"allocation": {"delta": 0.0, "sigma": 0.0}}, "allocation", "rank 5"),

@@ -146,7 +146,7 @@ def test_bad_sweep_file(tmp_path, doc, needle):
     [
         (f"base: {BASE}\ngrid: {{seed: [0]}}\ngrid: {{seed: [1]}}\n", "duplicate key 'grid'"),
         ("- base\n- grid\n", "the file must hold a mapping with base and grid"),
-        ("", "the file must hold a mapping with base and grid"),
+        ("", "empty file"),
         ("base: [\n", "not valid YAML"),
     ],
 )

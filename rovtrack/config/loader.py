@@ -10,6 +10,7 @@ what is allowed.
 from __future__ import annotations
 
 import copy
+import os
 from pathlib import Path
 from typing import Any
 
@@ -40,30 +41,69 @@ class _Loader(_BaseLoader):
 
 def load_yaml(path: Path) -> Any:
     """The one YAML reader of every input file (scenarios, sweeps): safe loading, a key given
-    twice in a mapping is an error; an unreadable file or invalid YAML is a :class:`ConfigError`
-    naming the file."""
+    twice in a mapping is an error; an unreadable, empty (or comments-only) file or invalid
+    YAML is a :class:`ConfigError` naming the file (and, for YAML errors, the line)."""
     src = str(path)
     try:
         text = path.read_text()
     except OSError as exc:
         raise ConfigError(src, [f"cannot read file: {exc.strerror or exc}"]) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(src, [f"cannot read file: not UTF-8 text ({exc.reason})"]) from None
     try:
-        return yaml.load(text, Loader=_Loader)
+        data = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
-        raise ConfigError(src, [f"not valid YAML: {exc}"]) from None
+        raise ConfigError(src, [_yaml_problem(exc, text)]) from None
+    if data is None:
+        what = "empty file" if not text.strip() else "empty file (only comments or blank lines)"
+        if _has_content(text):
+            what = "the file holds no settings (a YAML null document)"
+        raise ConfigError(src, [f"{what}: expected a mapping of keys"])
+    return data
+
+
+def _has_content(text: str) -> bool:
+    """Whether ``text`` has anything besides blank lines, comments and document markers."""
+    for line in text.splitlines():
+        s = line.strip()
+        if s and not s.startswith("#") and s not in ("---", "..."):
+            return True
+    return False
+
+
+def _yaml_problem(exc: yaml.YAMLError, text: str) -> str:
+    """A YAML error as one line: where (line, column) and what; a tab character used for
+    indentation (YAML forbids it) is named as the cause."""
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    if mark is None:
+        return f"not valid YAML: {problem}"
+    line_no, col = mark.line + 1, mark.column + 1
+    lines = text.splitlines()
+    line = lines[mark.line] if mark.line < len(lines) else ""
+    indent = line[: len(line) - len(line.lstrip(" \t"))]
+    at_tab = mark.column < len(line) and line[mark.column] == "\t"
+    if "\t" in indent or at_tab:
+        tab_col = (indent.index("\t") if "\t" in indent else mark.column) + 1
+        return (f"line {line_no}, column {tab_col}: tab character: YAML does not allow tabs "
+                "for indentation; indent with spaces")
+    return f"not valid YAML at line {line_no}, column {col}: {problem}"
 
 
 def _read_yaml(
-    path: Path, chain: tuple[Path, ...] = (), files: list[tuple[Path, dict[str, Any]]] | None = None
+    path: Path, chain: tuple[Path, ...] = (), files: list[tuple[Path, dict[str, Any]]] | None = None,
+    shown: tuple[str, ...] = (),
 ) -> dict[str, Any]:
     """The merged mapping of ``path`` and its ``extends`` chain; ``files`` collects each file's
-    own mapping, the most derived first (to say which file an invalid field comes from)."""
+    own mapping, the most derived first (to say which file an invalid field comes from).
+    ``chain`` holds the resolved files read so far, ``shown`` the same as given (for a cycle's
+    message)."""
     src = str(path)
     if path.resolve() in chain:
-        raise ConfigError(src, ["extends: circular reference"])
+        cycle = " -> ".join(os.path.normpath(f) for f in (*shown, src))
+        # the file to fix is the one whose extends closes the cycle
+        raise ConfigError(shown[-1] if shown else src, [f"extends: circular reference: {cycle}"])
     data = load_yaml(path)
-    if data is None:
-        data = {}
     if not isinstance(data, dict):
         raise ConfigError(src, ["<root>: the file must hold a mapping of keys"])
     parent = data.pop("extends", None)
@@ -73,7 +113,7 @@ def _read_yaml(
         return data
     if not isinstance(parent, str):
         raise ConfigError(src, ["extends: must be a path (string) relative to this file"])
-    base = _read_yaml(path.parent / parent, (*chain, path.resolve()), files)
+    base = _read_yaml(path.parent / parent, (*chain, path.resolve()), files, (*shown, src))
     return _merge(base, data)
 
 

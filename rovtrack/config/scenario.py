@@ -9,6 +9,7 @@ Every section is a small pydantic model defined beside the component it configur
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import yaml
@@ -24,24 +25,77 @@ from rovtrack.model.plant import Integrator
 from rovtrack.model.sensors import NoiseConfig
 from rovtrack.model.trajectories import TrajectoryConfig
 from rovtrack.model.vehicle import DynamicsForm, RovParams
+from rovtrack.sim.log import log_bytes
 
 # libyaml's C dumper when PyYAML was built with it: the same YAML, several times faster
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 class SimConfig(BaseModel):
+    """The run's length and step. ``duration`` must be a whole number of steps ``dt`` (to
+    1e-9 relative), and the log of that many steps (``rovtrack.sim.log.log_bytes``) must fit
+    in ``max_log_bytes``: both are checked before anything is allocated."""
+
     model_config = STRICT
-    duration: float = Field(gt=0, description="simulated time [s]; n = round(duration / dt) steps")
+    duration: float = Field(
+        gt=0, description="simulated time [s]; a whole number n = duration / dt of steps"
+    )
     dt: float = Field(default=0.5, gt=0, description="control period T [s] (section 4: 0.5)")
     divergence_error: float = Field(
         default=1000.0, gt=0,
         description="position-error norm [m], of the vehicle from the reference or of the "
         "estimate from the vehicle, beyond which the run is declared diverged",
     )
+    max_log_bytes: float = Field(
+        default=2e9, gt=0,
+        description="largest log a run may allocate [bytes] (its datasets: about 610 bytes per "
+        "step); a longer run is refused before it starts",
+    )
+
+    @model_validator(mode="after")
+    def _check_steps(self) -> SimConfig:
+        duration, dt = self.duration, self.dt
+        ratio = duration / dt
+        if not math.isfinite(ratio):
+            raise ValueError(f"sim.duration: {_num(duration)} s / sim.dt = {_num(dt)} s is too many steps")
+        n = round(ratio)
+        if n < 1:
+            raise ValueError(
+                f"sim.duration: {_num(duration)} s is shorter than one step of sim.dt = {_num(dt)} s; "
+                f"the nearest valid duration is {_num(dt)} s (or make sim.dt at most {_num(duration)} s)"
+            )
+        if abs(n * dt - duration) > 1e-9 * duration:
+            lo, hi = math.floor(ratio), math.ceil(ratio)
+            valid = " and ".join(f"{_num(k * dt)} s" for k in (lo, hi) if k >= 1)
+            raise ValueError(
+                f"sim.duration: {_num(duration)} s is not a whole number of steps of sim.dt = "
+                f"{_num(dt)} s ({_num(ratio)} steps); the nearest valid durations are {valid}"
+            )
+        size = log_bytes(n)
+        if size > self.max_log_bytes:
+            raise ValueError(
+                f"sim.duration: {_num(duration)} s at sim.dt = {_num(dt)} s is {n} steps, a log of "
+                f"about {_size(size)} ({log_bytes(1) - log_bytes(0)} bytes per step), above "
+                f"sim.max_log_bytes = {_size(self.max_log_bytes)}: shorten the run, lengthen sim.dt "
+                "or raise sim.max_log_bytes"
+            )
+        return self
 
     @property
     def n_steps(self) -> int:
         return max(1, int(round(self.duration / self.dt)))
+
+
+def _num(v: float) -> str:
+    """A number as the user would write it (``0.30000000000000004`` -> ``0.3``)."""
+    return f"{v:.12g}"
+
+
+def _size(n_bytes: float) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes:.0f} bytes"
 
 
 class PlantConfig(BaseModel):

@@ -12,6 +12,12 @@ variables and calls :func:`threadpoolctl.threadpool_limits`; Dask's nanny alread
 variables for its worker processes (``distributed.nanny.pre-spawn-environ``), and
 :func:`limit_threads` is called again by the task itself, so both paths end the same.
 
+**Interrupts.** The local workers ignore SIGINT (a Ctrl-C in a terminal reaches the whole
+process group): the parent alone decides. When the parent is interrupted (KeyboardInterrupt,
+or SIGTERM turned into one by the CLI) while the pool is open, the running workers are
+terminated and the queued tasks cancelled, so the interrupt stops the pool at once; what the
+parent already received is kept by the caller. A Dask cluster cancels its futures.
+
 This module imports no numerical library at import time, so that the local pool's
 initializer can set the thread variables before numpy is loaded in a fresh worker.
 """
@@ -24,6 +30,8 @@ import enum
 import functools
 import multiprocessing
 import os
+import signal
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol, TypeVar
 
@@ -54,6 +62,13 @@ def limit_threads() -> None:
     threadpool_limits(limits=1)
 
 
+def _init_worker() -> None:
+    """Local worker initializer: ignore SIGINT (the parent handles interrupts) and limit
+    the threads."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    limit_threads()
+
+
 def default_workers() -> int:
     """The CPUs this process may use."""
     try:
@@ -77,13 +92,21 @@ class LocalPool:
 
     def imap_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Outcome]:
         futures = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
+        interrupted = False
         try:
             for fut in cf.as_completed(futures):
                 exc = fut.exception()
                 yield futures[fut], (exc if exc is not None else fut.result())
+        except KeyboardInterrupt:
+            # the pool's workers are terminated (_open_local); its own clean-up fails the
+            # pending futures, which must not be cancelled first (CPython 3.11 then raises
+            # InvalidStateError in its manager thread)
+            interrupted = True
+            raise
         finally:
-            for fut in futures:
-                fut.cancel()
+            if not interrupted:
+                for fut in futures:
+                    fut.cancel()
 
 
 class DaskPool:
@@ -114,11 +137,47 @@ def _open_local(workers: int, scheduler: str | None) -> Iterator[Pool]:
         raise ValueError("--scheduler needs --executor dask")
     # spawn: no fork of a parent that runs threads (progress bar, BLAS)
     ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=limit_threads)
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
     try:
         yield LocalPool(pool)
+    except KeyboardInterrupt:
+        # stop now: without this, shutdown would wait for every running task to finish
+        _terminate_workers(pool)
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _terminate_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Terminate the worker processes of ``pool`` and wait for them (ProcessPoolExecutor has
+    no public way before Python 3.14's ``terminate_workers``)."""
+    terminate = getattr(pool, "terminate_workers", None)
+    if terminate is not None:  # pragma: no cover - Python >= 3.14
+        terminate()
+        return
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)
+    previous_hook = threading.excepthook
+
+    def hook(args: Any) -> None:
+        # CPython < 3.12: the manager thread fails a future cancelled meanwhile (a Ctrl-C
+        # while the caller was not waiting in the pool) with InvalidStateError
+        if args.thread is manager and args.exc_type is cf.InvalidStateError:
+            return
+        previous_hook(args)
+
+    threading.excepthook = hook
+    try:
+        for proc in procs:
+            with contextlib.suppress(Exception):
+                proc.terminate()
+        for proc in procs:
+            with contextlib.suppress(Exception):
+                proc.join(timeout=10)
+        if manager is not None:
+            manager.join(timeout=10)
+    finally:
+        threading.excepthook = previous_hook
 
 
 @contextlib.contextmanager

@@ -1,6 +1,6 @@
 """SimLog, the record of one closed-loop run, and its HDF5 schema (``log.h5``).
 
-Time-major datasets, ``n`` control steps (fewer if the run diverged)::
+Time-major datasets, ``n`` control steps (fewer if the run diverged or was interrupted)::
 
     t              (n,)      time t_k of step k [s]
     x              (n+1, 12) true state [x,y,z,phi,theta,psi,u,v,w,p,q,r] at t_0..t_n
@@ -29,7 +29,9 @@ without a QP leaves them 0, 0 and NaN); a controller that raised at step k has
 
 Root attributes: ``config`` (resolved YAML), ``seed``, ``version``, ``versions`` (JSON),
 ``git_commit``, ``schema_version``, ``name``, ``n_steps_planned``, ``dt``, ``diverged``,
-``diverged_time`` (NaN if not), ``diverged_reason``.
+``diverged_time`` (NaN if not), ``diverged_reason``, ``interrupted`` (bool: the run was
+stopped by SIGINT/SIGTERM, Ctrl-C, and the log holds the ``n < n_steps_planned`` steps completed
+before; absent in logs written before it existed, read as false).
 """
 
 from __future__ import annotations
@@ -37,11 +39,13 @@ from __future__ import annotations
 import contextlib
 import functools
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Any
 
 import h5py
 import numpy as np
@@ -88,6 +92,7 @@ class SimLog:
     diverged: bool = False
     diverged_time: float = float("nan")
     diverged_reason: str = ""
+    interrupted: bool = False
     version: str = ""
     versions: dict[str, str] = field(default_factory=dict)
     git_commit: str = ""
@@ -100,19 +105,12 @@ class SimLog:
 
     @classmethod
     def allocate(cls, n: int, dims: Dims | None = None) -> SimLog:
-        """Preallocated arrays for ``n`` steps (NaN-filled floats)."""
-        d = Dims() if dims is None else dims
-
-        def nan(*shape: int) -> Array:
-            return np.full(shape, np.nan)
-
-        return cls(
-            t=nan(n), x=nan(n + 1, d.n_x), x_hat=nan(n, d.n_x), d_hat=nan(n, d.n_current),
-            y=nan(n, d.n_y), tau=nan(n, d.n_tau), h=nan(n, d.n_tau), thrust=nan(n, d.n_thrusters),
-            current=nan(n, d.n_current), current_body=nan(n, d.n_current), ref=nan(n + 1, d.n_eta),
-            qp_status=np.zeros(n, dtype=np.int8), qp_iterations=np.zeros(n, dtype=np.int32),
-            qp_time=nan(n), step_time=nan(n),
-        )
+        """Preallocated arrays for ``n`` steps (NaN-filled floats, zero integers)."""
+        arrays: dict[str, Any] = {
+            name: np.full(shape, np.nan) if np.dtype(dtype).kind == "f" else np.zeros(shape, dtype)
+            for name, (shape, dtype) in _layout(n, Dims() if dims is None else dims).items()
+        }
+        return cls(**arrays)
 
     def record_info(self, k: int, info: Mapping[str, float], group: dict[str, Array]) -> None:
         """Store step ``k``'s component ``info``: the :data:`SOLVER_FIELDS` into their
@@ -134,6 +132,28 @@ class SimLog:
         for group in (self.controller_info, self.estimator_info):
             for name, a in group.items():
                 group[name] = a[:n]
+
+
+def _layout(n: int, d: Dims) -> dict[str, tuple[tuple[int, ...], type]]:
+    """Shape and type of every dataset of a log of ``n`` steps (the one source of
+    :meth:`SimLog.allocate` and :func:`log_bytes`)."""
+    f8 = np.float64
+    return {
+        "t": ((n,), f8), "x": ((n + 1, d.n_x), f8), "x_hat": ((n, d.n_x), f8),
+        "d_hat": ((n, d.n_current), f8), "y": ((n, d.n_y), f8), "tau": ((n, d.n_tau), f8),
+        "h": ((n, d.n_tau), f8), "thrust": ((n, d.n_thrusters), f8),
+        "current": ((n, d.n_current), f8), "current_body": ((n, d.n_current), f8),
+        "ref": ((n + 1, d.n_eta), f8), "qp_status": ((n,), np.int8),
+        "qp_iterations": ((n,), np.int32), "qp_time": ((n,), f8), "step_time": ((n,), f8),
+    }
+
+
+def log_bytes(n: int, dims: Dims | None = None) -> int:
+    """Bytes of the datasets of a log of ``n`` steps, as :meth:`SimLog.allocate` makes them
+    (the components' optional ``*_info`` series come on top: 8 bytes per step each).
+    ``sim.max_log_bytes`` bounds it before a run starts."""
+    layout = _layout(n, Dims() if dims is None else dims)
+    return sum(math.prod(shape) * np.dtype(dtype).itemsize for shape, dtype in layout.values())
 
 
 @functools.cache
@@ -170,7 +190,8 @@ def write_h5(log: SimLog, path: str | Path) -> Path:
         "schema_version": SCHEMA_VERSION, "config": log.config, "name": log.name,
         "seed": log.seed, "dt": log.dt, "n_steps_planned": log.n_steps_planned,
         "diverged": log.diverged, "diverged_time": log.diverged_time,
-        "diverged_reason": log.diverged_reason, "version": log.version,
+        "diverged_reason": log.diverged_reason, "interrupted": log.interrupted,
+        "version": log.version,
         "versions": json.dumps(log.versions), "git_commit": log.git_commit,
     }
     with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
@@ -194,6 +215,7 @@ def read_h5(path: str | Path) -> SimLog:
             config=str(a["config"]), name=str(a["name"]), seed=int(a["seed"]), dt=float(a["dt"]),
             n_steps_planned=int(a["n_steps_planned"]), diverged=bool(a["diverged"]),
             diverged_time=float(a["diverged_time"]), diverged_reason=str(a["diverged_reason"]),
+            interrupted=bool(a.get("interrupted", False)),
             version=str(a["version"]), versions=json.loads(str(a["versions"])),
             git_commit=str(a["git_commit"]),
         )

@@ -18,6 +18,11 @@ A controller that raises at a step holds the previous thrust (``qp_status`` 2 fo
 and ends the run; a non-finite state or estimate, the pitch singularity or a position error
 beyond ``sim.divergence_error`` ends the run as diverged, with everything up to that step
 kept. Nothing numerical raises out of :func:`simulate`.
+
+A ``KeyboardInterrupt`` during the steps (Ctrl-C; the CLI turns SIGTERM into one too) ends the
+run after the last completed step: the log is truncated to those steps, marked
+``interrupted`` and raised as :class:`Interrupted` (a ``KeyboardInterrupt`` carrying it), so
+the caller can still write it (``rovtrack.experiment.runner.run_to_dir`` does).
 """
 
 from __future__ import annotations
@@ -47,6 +52,14 @@ from rovtrack.model.vehicle import RovModel
 from rovtrack.sim.log import SimLog
 
 Progress = Callable[[int], None]
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was interrupted; ``log`` holds the completed steps, ``log.interrupted`` set."""
+
+    def __init__(self, log: SimLog) -> None:
+        super().__init__(f"interrupted after {log.n} of {log.n_steps_planned} steps")
+        self.log = log
 
 
 @dataclass
@@ -130,21 +143,30 @@ def run_loop(loop: ClosedLoop, progress: Progress | None = None) -> SimLog:
     loop.controller.reset(c_setup)
     tau_prev = np.zeros(loop.setup.dims.n_tau)
     n_done, reason = n, ""
-    with np.errstate(all="ignore"):
-        for k in range(n):
-            try:
-                reason = _step(loop, log, oracle, e_setup, k, x, tau_prev)
-            except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
-                # an unforeseen numerical failure ends the run as diverged; the log is kept
-                reason = f"numerical failure: {type(exc).__name__}: {exc}"
-            if reason:
-                n_done = k + (0 if reason.startswith(_AT_START) else 1)
-                break
-            x, tau_prev = log.x[k + 1], log.tau[k]
-            if progress is not None:
-                progress(k + 1)
-        else:  # the last state has no next step to check it
-            reason = _check_state(x, loop.ref[n], s.sim.divergence_error)
+    completed = 0  # steps whose row and next state are in the log
+    try:
+        with np.errstate(all="ignore"):
+            for k in range(n):
+                try:
+                    reason = _step(loop, log, oracle, e_setup, k, x, tau_prev)
+                except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
+                    # an unforeseen numerical failure ends the run as diverged; the log is kept
+                    reason = f"numerical failure: {type(exc).__name__}: {exc}"
+                if reason:
+                    n_done = k + (0 if reason.startswith(_AT_START) else 1)
+                    break
+                completed = k + 1
+                x, tau_prev = log.x[k + 1], log.tau[k]
+                if progress is not None:
+                    progress(k + 1)
+            else:  # the last state has no next step to check it
+                reason = _check_state(x, loop.ref[n], s.sim.divergence_error)
+    except KeyboardInterrupt:
+        # keep the steps completed so far: a partial step k (its row, not its next state) is
+        # dropped; a divergence found in the same step is dropped with it
+        log.interrupted = True
+        log.truncate(completed)
+        raise Interrupted(log) from None
     if reason:
         log.diverged, log.diverged_time = True, n_done * dt
         log.diverged_reason = reason.removeprefix(_AT_START)

@@ -16,6 +16,8 @@ Columns (units m, rad, N, s):
   increment component; ``thrust_peak``: largest ``|F_p|`` [N]
 * ``qp_failures``: steps whose QP was not solved (``qp_status != 0``); ``qp_iter_mean``
 * ``diverged`` (0/1), ``diverged_time`` [s, NaN if not], ``n_steps``, ``n_steps_planned``
+* ``interrupted`` (0/1): the run was stopped (SIGINT/SIGTERM) after ``n_steps`` of
+  ``n_steps_planned`` steps; every metric covers those steps only
 * ``step_time_median``, ``step_time_p95`` [s]
 """
 
@@ -35,7 +37,7 @@ COLUMNS = (
     "name", "seed", "t_start", "err_mean", "err_rms", "err_max", "rms_x", "rms_y", "rms_z",
     "rms_axis_mean", "err_mean_all", "rms_axis_mean_all", "err_final", "att_err_rms",
     "att_err_max", "tau_rms", "h_max_abs", "thrust_peak", "qp_failures", "qp_iter_mean",
-    "diverged", "diverged_time", "n_steps", "n_steps_planned", "step_time_median",
+    "diverged", "diverged_time", "interrupted", "n_steps", "n_steps_planned", "step_time_median",
     "step_time_p95",
 )
 
@@ -84,6 +86,7 @@ def compute(log: SimLog, t_start: float = 0.0) -> dict[str, Any]:
         "qp_iter_mean": _stat(np.mean, log.qp_iterations),
         "diverged": int(log.diverged),
         "diverged_time": log.diverged_time,
+        "interrupted": int(log.interrupted),
         "n_steps": log.n,
         "n_steps_planned": log.n_steps_planned,
         "step_time_median": _stat(np.median, log.step_time),

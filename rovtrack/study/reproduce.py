@@ -57,7 +57,7 @@ class Job:
 @dataclass
 class JobResult:
     name: str
-    status: str  # "ran", "skipped", "failed"
+    status: str  # "ran", "skipped", "failed", "interrupted"
     seconds: float = 0.0
     message: str = ""
     diverged_time: float | None = None
@@ -120,7 +120,10 @@ def reproduce(
 ) -> list[JobResult]:
     """Run every job whose key changed (all of them with ``force``), in parallel.
 
-    Invalid configurations are reported as failed jobs; the others still run.
+    Invalid configurations are reported as failed jobs; the others still run. On an
+    interrupt (KeyboardInterrupt: Ctrl-C, or SIGTERM through the CLI) the workers are
+    stopped, the jobs not finished are reported with status ``interrupted`` (the finished
+    ones keep their outputs and ``run.json``, so a re-run resumes) and the interrupt is raised.
     """
     code = code_version()
     done: list[JobResult] = []
@@ -146,11 +149,19 @@ def reproduce(
     if not todo:
         return done
     workers = max(1, min(n_workers or default_workers(), len(todo)))
-    with open_executor(ExecutorKind.local, workers) as pool:  # the sweep engine's process pool
-        for i, outcome in pool.imap_unordered(_run_job_task, todo):
-            if isinstance(outcome, BaseException):  # e.g. a worker killed (BrokenProcessPool)
-                msg = f"worker failed: {type(outcome).__name__}: {outcome}"
-                report(JobResult(todo[i][0].name, "failed", message=msg))
-            else:
-                report(outcome)
+    finished: set[int] = set()
+    try:
+        with open_executor(ExecutorKind.local, workers) as pool:  # the sweep engine's process pool
+            for i, outcome in pool.imap_unordered(_run_job_task, todo):
+                finished.add(i)
+                if isinstance(outcome, BaseException):  # e.g. a worker killed (BrokenProcessPool)
+                    msg = f"worker failed: {type(outcome).__name__}: {outcome}"
+                    report(JobResult(todo[i][0].name, "failed", message=msg))
+                else:
+                    report(outcome)
+    except KeyboardInterrupt:
+        for i, (job, _, _) in enumerate(todo):
+            if i not in finished:
+                report(JobResult(job.name, "interrupted", message="interrupted; a re-run runs it"))
+        raise
     return done

@@ -16,10 +16,15 @@ Outputs in the sweep's folder ``DIR``:
 * ``sweep.json``: the sweep as resolved (source, spec, code version, point keys).
 * ``runs/<key>/log.h5`` only with ``keep_logs`` (needs a file system shared with remote
   Dask workers).
+
+An interrupt (KeyboardInterrupt: Ctrl-C, or SIGTERM through the CLI) stops the workers; the
+records of the points that completed are kept, the tables are written from them and
+:class:`SweepInterrupted` is raised with the result (a re-run computes the rest).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -27,7 +32,7 @@ import os
 import socket
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -92,6 +97,14 @@ def run_point(task: PointTask) -> resume.Record:
     })
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """The sweep was interrupted; ``result`` holds what completed (its tables written)."""
+
+    def __init__(self, result: SweepResult) -> None:
+        super().__init__(f"interrupted after {result.computed} computed points")
+        self.result = result
+
+
 @dataclass
 class SweepResult:
     out_dir: Path
@@ -140,7 +153,8 @@ def run_sweep(
         todo = list(tasks.values())
         n_workers = min(workers or default_workers(), len(todo))
         bar = _progress(console)
-        with bar, open_executor(executor, n_workers, scheduler) as pool:
+        keep = _keep_on_interrupt(sweep, out, result)
+        with keep, bar, open_executor(executor, n_workers, scheduler) as pool:
             task_id = bar.add_task("sweep", total=len(todo), failed=0)
             failed = 0
             for i, outcome in pool.imap_unordered(run_point, todo):
@@ -163,6 +177,18 @@ def run_sweep(
                     on_point(rec)
     _assemble(sweep, out, result)
     return result
+
+
+@contextlib.contextmanager
+def _keep_on_interrupt(sweep: SweepPlan, out: Path, result: SweepResult) -> Iterator[None]:
+    """On an interrupt (the pool already stopped): the tables of the points recorded so far,
+    then :class:`SweepInterrupted`."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        with contextlib.suppress(Exception):  # the records are kept; a re-run rebuilds the tables
+            _assemble(sweep, out, result)
+        raise SweepInterrupted(result) from None
 
 
 def _progress(console: Console | None) -> Progress:

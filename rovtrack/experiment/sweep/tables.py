@@ -28,8 +28,9 @@ from rovtrack.sim import metrics
 
 #: the metric of the figure and of the CLI's summary
 MAIN_METRIC = "err_mean"
-#: metric columns that are not summarised (identifiers, constants, timing)
-_NOT_SUMMARISED = ("name", "seed", "t_start", "n_steps_planned")
+#: metric columns that are not summarised (identifiers, constants, timing; ``interrupted`` is
+#: always 0 here: a point is recorded only when its run completed)
+_NOT_SUMMARISED = ("name", "seed", "t_start", "n_steps_planned", "interrupted")
 
 
 def _cell(v: Any) -> Any:
