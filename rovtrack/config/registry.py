@@ -14,11 +14,12 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, Field
 
-from rovtrack._types import STRICT
+from rovtrack._types import STRICT, arr
 from rovtrack.config.plugins import PythonController, PythonEstimator
 from rovtrack.control.base import Controller
 from rovtrack.control.mpc.controller import IncrementMpc
 from rovtrack.estimation.base import Estimator
+from rovtrack.estimation.ekf import EkfConfig, EkfEstimator
 from rovtrack.estimation.eskf import EskfConfig, EskfEstimator
 from rovtrack.estimation.ideal import IdealConfig, IdealEstimator
 
@@ -49,6 +50,7 @@ CONTROLLERS: tuple[Kind, ...] = (
 ESTIMATORS: tuple[Kind, ...] = (
     Kind("eskf", EskfConfig, lambda cfg, s: EskfEstimator(cfg)),
     Kind("ideal", IdealConfig, lambda cfg, s: IdealEstimator()),
+    Kind("ekf", EkfConfig, lambda cfg, s: EkfEstimator(cfg, arr(s.noise.F))),
     Kind("python", PythonEstimator, lambda cfg, s: cfg.build()),
 )
 
@@ -62,7 +64,7 @@ def _union(kinds: tuple[Kind, ...]) -> Any:
 
 if TYPE_CHECKING:  # the same unions spelled out for the type checker (a test keeps them equal)
     ControllerConfig = MpcControllerConfig | PythonController
-    EstimatorConfig = EskfConfig | IdealConfig | PythonEstimator
+    EstimatorConfig = EskfConfig | IdealConfig | EkfConfig | PythonEstimator
 else:
     ControllerConfig = _union(CONTROLLERS)
     EstimatorConfig = _union(ESTIMATORS)

@@ -16,7 +16,8 @@ import numpy as np
 
 from rovtrack._types import Array
 from rovtrack.model.allocation import PseudoInverseAllocator
-from rovtrack.model.vehicle import RovModel
+from rovtrack.model.plant import Integrator
+from rovtrack.model.vehicle import DynamicsForm, RovModel
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,8 +67,10 @@ class Setup:
     g(eta), ``nu_dot``; :class:`~rovtrack.model.discrete.DiscreteModel` discretises it as
     eqs 21-26 do); ``trajectory`` the reference object; ``allocation`` the thruster geometry
     ``T_r``; ``x0`` the scenario's nominal initial state ``[eta0; nu0]``, known a priori (the
-    paper's filter starts from it: ``estimator.x0: initial``); ``oracle`` is ``None`` unless
-    the component declared ``oracle = True``.
+    paper's filter starts from it: ``estimator.x0: initial``); ``integrator``, ``substeps``
+    and ``dynamics`` the truth plant's discretisation (``plant:`` section), so that a
+    component can build the plant's own step (:class:`~rovtrack.model.exact.ExactModel`);
+    ``oracle`` is ``None`` unless the component declared ``oracle = True``.
     """
 
     dt: float  # control period T [s]
@@ -77,6 +80,9 @@ class Setup:
     dims: Dims
     x0: Array
     duration: float  # simulated time [s]
+    integrator: Integrator = Integrator.rk4  # the plant's integrator (plant.integrator)
+    substeps: int = 2  # the plant's sub-steps per control period (plant.substeps)
+    dynamics: DynamicsForm = DynamicsForm.paper  # paper | fossen form (plant.dynamics)
     oracle: Oracle | None = None
 
 
