@@ -43,7 +43,7 @@ def chi2_bounds(dof: int, n: int, level: float = 0.95) -> tuple[float, float]:
 
 def consistency_of(values: Sequence[np.ndarray], dof: int, level: float = 0.95) -> dict[str, float]:
     """``mean, lo, hi, n, in_bounds`` of a statistic: one array per run (NaN steps dropped)."""
-    flat = np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in values]) if values else np.zeros(0)
+    flat = np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in values] or [np.zeros(0)])
     flat = flat[np.isfinite(flat)]
     lo, hi = chi2_bounds(dof, flat.size, level)
     out = {"mean": float(flat.mean()) if flat.size else math.nan, "lo": lo, "hi": hi,

@@ -35,10 +35,11 @@ an estimator that does not know the current):
 
 Two priors on ``x(t_0)``: ``unknown`` (``J_prior = 0`` on the pose, ``eps`` on the velocity and
 any uninformative current: the first measurement alone fixes the pose) and ``known``: the
-scenario's start ``setup.x0`` with a small covariance ``P0`` (default :data:`P0_KNOWN`: 1e-4 m,
-rad, m/s, rad/s standard deviations, the limit of an exactly known start). The ``known`` bound is a Bayesian one: it
-holds on average over ``x(t_0) ~ N(x0, P0)``; a filter started exactly at the true ``x0`` (as
-every rovtrack run starts) can be below it while its prior dominates.
+scenario's start ``setup.x0`` with a small covariance ``P0`` (default :data:`P0_KNOWN`:
+1e-4 m, rad, m/s, rad/s standard deviations, the limit of an exactly known start). The
+``known`` bound is a Bayesian one: it holds on average over ``x(t_0) ~ N(x0, P0)``; a filter
+started exactly at the true ``x0`` (as every rovtrack run starts) with a larger ``P0`` than
+the bound's is not bound by it while its prior dominates.
 
 What is reported of the 3x3 position block ``P_p`` of ``J_k^-1``:
 
@@ -215,7 +216,7 @@ def crb_for_run(
     out: dict[str, float] = {"t_start": t_start}
     w = log.t >= t_start - 1e-9
     for prior in ("unknown", "known"):
-        s = crb_series(log, scenario, prior=prior, current=current, P0=P0)  # type: ignore[arg-type]
+        s = crb_series(log, scenario, prior=prior, current=current, P0=P0)
         out[f"crb_mean_{prior}"] = float(np.mean(s["mean"][w])) if w.any() else math.nan
         out[f"crb_rms_{prior}"] = float(np.sqrt(np.mean(s["rms"][w] ** 2))) if w.any() else math.nan
     e = np.linalg.norm(log.x_hat[: log.n, :3] - log.x[: log.n, :3], axis=1)[w]
