@@ -160,13 +160,15 @@ def _current_model(scenario: Scenario, current: Literal["unknown", "known"], dt:
 def crb_series(
     log: SimLog, scenario: Scenario, *, prior: Literal["unknown", "known"] = "unknown",
     current: Literal["unknown", "known"] = "unknown", P0: Array | None = None,
+    J_prior: Array | None = None,
 ) -> dict[str, Array]:
     """The bound at every logged step of ``log``: ``t`` (n), ``P_pos`` (n, 3, 3) the position
     block of ``J_k^-1``, ``rms`` (n) ``sqrt(trace P_pos)``, ``mean`` (n) ``E|N(0, P_pos)|``.
 
     The trajectory is the log's true states ``x[0..n-1]``, forces ``tau`` and inertial
     current (the Jacobians of the exact model there); ``P0`` (12) the known-start variances
-    (default :data:`P0_KNOWN`)."""
+    (default :data:`P0_KNOWN`); ``J_prior`` (nz x nz, nz = 15 with current states, else 12)
+    replaces the prior information of ``prior`` altogether (e.g. an estimator's own prior)."""
     n, dt = log.n, scenario.sim.dt
     em = ExactModel(RovModel(scenario.vehicle, restoring=scenario.plant.restoring), dt,
                     scenario.plant.integrator, scenario.plant.substeps, scenario.plant.dynamics)
@@ -193,6 +195,8 @@ def crb_series(
         J0[6:12, 6:12] = EPS * np.eye(6)
     if cm["state"]:
         J0[12:, 12:] = np.diag(cm["J"])
+    if J_prior is not None:
+        J0 = np.array(J_prior, dtype=np.float64)
     P = crb_covariances(F, Q, H, R, J0) if n else np.zeros((0, nz, nz))
     P_pos = P[:, :3, :3]
     return {
