@@ -54,8 +54,10 @@ _TWO_PI = 2.0 * math.pi
 
 
 class EkfConfig(BaseModel):
-    """Extended Kalman filter (filter form, Joseph update) on the plant's exact RK4 step,
-    the current as three inertial-frame states (docs/ekf.md); not in the paper."""
+    """EKF on the plant's exact step, inertial current states, Joseph update (docs/ekf.md).
+
+    Not in the paper: filter form (``y(k)`` enters the estimate at k), the plant's own
+    integrator, sub-steps and form, ``R`` from the scenario's ``noise.F``."""
 
     model_config = STRICT
     kind: Literal["ekf"] = "ekf"
