@@ -266,6 +266,12 @@ def test_consistency_of_synthetic_logs(rng: np.random.Generator) -> None:
     assert 0.85 <= c["nees_in_bounds"] <= 1.0
     assert c["nis_mean"] > c["nis_hi"] and c["nis_in_bounds"] < 0.05
     assert c["nees_dof"] == 12 and c["nis_dof"] == 6
+    assert c["nees_median_chi2"] == pytest.approx(chi2.ppf(0.5, 12))
+    assert c["nees_median"] == pytest.approx(c["nees_median_chi2"], rel=0.05)
+    logs[0].truncate(120)  # a diverged run: shorter, the steps after its end use the others
+    c = consistency(logs, t_start=30.0)
+    assert c["nees_n"] == 29 * 140 + 60
+    assert 0.85 <= c["nees_in_bounds"] <= 1.0
     one = consistency(logs[:1], 30.0)
     assert math.isnan(one["nees_in_bounds"])
     none = consistency([SimLog.allocate(3)])

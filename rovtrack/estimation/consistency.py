@@ -13,9 +13,10 @@ Two readings, both returned:
   and every run, with the bounds for that many samples treated as independent. Exact for the
   NIS of a consistent filter (its innovations are white); for the NEES, correlated from step
   to step, the true interval is wider: read it as an indication.
-* ``<name>_in_bounds``: with ``M > 1`` runs of equal length, the fraction of steps whose
-  average over the ``M`` runs lies in the bounds for ``M`` samples (independent across runs:
-  exact); about ``level`` for a consistent filter. NaN with a single run.
+* ``<name>_in_bounds``: with ``M > 1`` runs, the fraction of steps whose average over the
+  runs that reached that step (at least 2) lies in the bounds for that many samples
+  (independent across runs: exact); about ``level`` for a consistent filter. NaN with a
+  single run.
 """
 
 from __future__ import annotations
@@ -42,29 +43,38 @@ def chi2_bounds(dof: int, n: int, level: float = 0.95) -> tuple[float, float]:
 
 
 def consistency_of(values: Sequence[np.ndarray], dof: int, level: float = 0.95) -> dict[str, float]:
-    """``mean, lo, hi, n, in_bounds`` of a statistic: one array per run (NaN steps dropped)."""
+    """``mean, lo, hi, median, median_chi2, n, dof, in_bounds`` of a statistic: one array per
+    run (NaN steps dropped). ``median`` beside the chi-square's own ``median_chi2`` is robust
+    to a few diverging steps, which dominate the mean."""
     flat = np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in values] or [np.zeros(0)])
     flat = flat[np.isfinite(flat)]
     lo, hi = chi2_bounds(dof, flat.size, level)
     out = {"mean": float(flat.mean()) if flat.size else math.nan, "lo": lo, "hi": hi,
+           "median": float(np.median(flat)) if flat.size else math.nan,
+           "median_chi2": float(chi2.median(dof)),
            "n": float(flat.size), "dof": float(dof), "in_bounds": math.nan}
-    lengths = {len(v) for v in values}
-    if len(values) > 1 and len(lengths) == 1:
-        stack = np.vstack([np.asarray(v, dtype=np.float64) for v in values])  # (M, n)
-        ok = np.all(np.isfinite(stack), axis=0)
-        if ok.any():
-            m = stack[:, ok].mean(axis=0)
-            lo_m, hi_m = chi2_bounds(dof, len(values), level)
-            out["in_bounds"] = float(np.mean((m >= lo_m) & (m <= hi_m)))
+    if len(values) > 1:
+        n = max(len(v) for v in values)
+        stack = np.full((len(values), n), np.nan)  # (M, n): a shorter (diverged) run is NaN after its end
+        for i, v in enumerate(values):
+            stack[i, : len(v)] = v
+        ok = np.isfinite(stack)
+        m_k = ok.sum(axis=0)
+        steps = m_k >= 2
+        if steps.any():
+            mean_k = np.where(ok, stack, 0.0).sum(axis=0)[steps] / m_k[steps]
+            inside = [lo_m <= v <= hi_m for v, (lo_m, hi_m) in
+                      zip(mean_k, (chi2_bounds(dof, int(m), level) for m in m_k[steps]), strict=True)]
+            out["in_bounds"] = float(np.mean(inside))
     return out
 
 
 def consistency(logs: Sequence[SimLog], t_start: float = 0.0, level: float = 0.95) -> dict[str, Any]:
     """NEES and NIS consistency of the runs ``logs`` over ``t >= t_start``.
 
-    Keys ``nees_mean``, ``nees_lo``, ``nees_hi``, ``nees_n`` (samples), ``nees_dof``,
-    ``nees_in_bounds`` and the same for ``nis`` (NaN where the logs carry no such statistic),
-    and ``level``.
+    Keys ``nees_mean``, ``nees_lo``, ``nees_hi``, ``nees_median``, ``nees_median_chi2``,
+    ``nees_n`` (samples), ``nees_dof``, ``nees_in_bounds`` and the same for ``nis`` (NaN
+    where the logs carry no such statistic), and ``level``.
     """
     out: dict[str, Any] = {"level": level}
     for name, dof in DOF.items():
