@@ -222,6 +222,8 @@ class Ekf:
         np.matmul(T, IKH.T, out=P)
         KR = np.multiply(Kt.T, self.R, out=self._KR)
         P += np.matmul(KR, Kt, out=T)
+        np.add(P, P.T, out=T)  # symmetric to round-off, kept exactly symmetric
+        np.multiply(T, 0.5, out=P)
         self.nis = nis
         return nis
 
