@@ -1,4 +1,4 @@
-"""The estimation floor (rovtrack.estimation.crb): on a linear model the recursion is the
+"""The estimation floor (rovtrack.study.crb): on a linear model the recursion is the
 Kalman filter's covariance and the information filter's inverse; the Gaussian mean-norm is
 its closed forms and a Monte Carlo draw; on the real model the bound lies below the EKF's
 actual error over a Monte Carlo of a short run."""
@@ -15,10 +15,10 @@ from scipy.linalg import expm
 import rovtrack
 from rovtrack._types import arr
 from rovtrack.config import load_scenario
-from rovtrack.estimation.crb import crb_covariances, crb_for_run, crb_series, gaussian_norm_mean
 from rovtrack.estimation.ekf import Ekf, EkfConfig
 from rovtrack.model.exact import ExactModel
 from rovtrack.model.vehicle import RovModel
+from rovtrack.study.crb import crb_covariances, crb_for_run, crb_series, gaussian_norm_mean
 
 ROOT = Path(__file__).resolve().parents[1]
 TUNED = ROOT / "configs" / "tuned"

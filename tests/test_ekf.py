@@ -18,7 +18,6 @@ from scipy.stats import chi2
 import rovtrack
 from rovtrack.config import ConfigError, load_scenario
 from rovtrack.config.registry import build_estimator
-from rovtrack.estimation.consistency import chi2_bounds, consistency, consistency_of
 from rovtrack.estimation.ekf import Ekf, EkfConfig, EkfEstimator
 from rovtrack.model.exact import ExactModel
 from rovtrack.model.kinematics import Rzyx
@@ -26,6 +25,7 @@ from rovtrack.model.plant import Integrator, Plant
 from rovtrack.model.vehicle import DynamicsForm, RovModel, RovParams
 from rovtrack.sim.log import SimLog
 from rovtrack.sim.loop import build
+from rovtrack.study.consistency import chi2_bounds, consistency, consistency_of
 
 ROOT = Path(__file__).resolve().parents[1]
 TUNED = ROOT / "configs" / "tuned"
@@ -272,7 +272,8 @@ def test_consistency_of_synthetic_logs(rng: np.random.Generator) -> None:
     c = consistency(logs, t_start=30.0)
     assert c["nees_n"] == 29 * 140 + 60
     assert 0.85 <= c["nees_in_bounds"] <= 1.0
-    one = consistency(logs[:1], 30.0)
+    one = consistency(logs[1], 30.0)
     assert math.isnan(one["nees_in_bounds"])
+    assert one["nees_mean"] == pytest.approx(logs[1].estimator_info["nees"][60:].mean())
     none = consistency([SimLog.allocate(3)])
     assert math.isnan(none["nees_mean"]) and none["nees_n"] == 0

@@ -5,7 +5,7 @@ tools/ekf_runs.sh.
     OPENBLAS_NUM_THREADS=1 .venv/bin/python tools/ekf_table.py [results/ekf] > /tmp/ekf.md
 
 Every number is over t >= 30 s. Per run: the estimation error |p_hat - p| (mean, RMS), the
-tracking error (``err_mean`` of rovtrack.sim.metrics) and the bound of rovtrack.estimation.crb
+tracking error (``err_mean`` of rovtrack.sim.metrics) and the bound of rovtrack.study.crb
 along that run's own true trajectory. Cells give the mean over the seeds and, in parentheses,
 their range. "attitude lost": runs that did not diverge but whose attitude error RMS after
 30 s exceeds 1 rad (the controller lost the vehicle; as in tools/tuned_table.py). Rows "tuned
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rovtrack.estimation.consistency import consistency
-from rovtrack.estimation.crb import crb_for_run, crb_series
 from rovtrack.sim.metrics import compute
+from rovtrack.study.consistency import consistency
+from rovtrack.study.crb import crb_for_run, crb_series
 from rovtrack.study.loading import load_run
 
 T0 = 30.0

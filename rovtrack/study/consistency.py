@@ -69,13 +69,17 @@ def consistency_of(values: Sequence[np.ndarray], dof: int, level: float = 0.95) 
     return out
 
 
-def consistency(logs: Sequence[SimLog], t_start: float = 0.0, level: float = 0.95) -> dict[str, Any]:
-    """NEES and NIS consistency of the runs ``logs`` over ``t >= t_start``.
+def consistency(
+    logs: SimLog | Sequence[SimLog], t_start: float = 0.0, level: float = 0.95
+) -> dict[str, Any]:
+    """NEES and NIS consistency of the run(s) ``logs`` over ``t >= t_start``.
 
     Keys ``nees_mean``, ``nees_lo``, ``nees_hi``, ``nees_median``, ``nees_median_chi2``,
     ``nees_n`` (samples), ``nees_dof``, ``nees_in_bounds`` and the same for ``nis`` (NaN
     where the logs carry no such statistic), and ``level``.
     """
+    if isinstance(logs, SimLog):
+        logs = [logs]
     out: dict[str, Any] = {"level": level}
     for name, dof in DOF.items():
         series = []
