@@ -5,8 +5,9 @@ Exit codes: 0 success, 2 invalid input (config, overrides, arguments), 1 anythin
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
 import typer
@@ -18,6 +19,9 @@ from rich.table import Table
 from rovtrack import __version__
 from rovtrack.config import ConfigError, load_scenario
 from rovtrack.experiment.executors import ExecutorKind
+
+if TYPE_CHECKING:
+    from rovtrack.sim.log import SimLog
 
 app = typer.Typer(
     add_completion=False,
@@ -123,22 +127,55 @@ def run_cmd(
 
 @app.command()
 def plot(
-    run: Annotated[Path, typer.Argument(help="a run folder (with log.h5) or a log.h5 file")],
-    out: Annotated[Path | None, typer.Option(help="output folder (default: the run folder)")] = None,
+    runs: Annotated[
+        list[Path],
+        typer.Argument(help="run folders (with log.h5) or log.h5 files; several are drawn together",
+                       show_default=False),
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(help="output folder (default: the run folder; for several runs the folder "
+                     "that holds them all)"),
+    ] = None,
 ) -> None:
-    """Draw one run (path, errors, attitude, current estimate, forces) into run.png/.pdf."""
-    from rovtrack.experiment.plots import plot_run
+    """Draw one run (path, errors, attitude, current estimate, forces, increments and their
+    bounds) into run.png/.pdf; several runs together (3-D paths overlaid, error norm per run
+    and, from 3 runs, their median and 10-90 % band) into runs.png/.pdf."""
+    from rovtrack.experiment.plots import plot_run, plot_runs
     from rovtrack.sim.log import read_h5
 
-    path = run / "log.h5" if run.is_dir() else run
-    try:
-        log = read_h5(path)
-    except (OSError, KeyError) as exc:
-        msg = f"{path}: not a readable rovtrack log ({exc})"
-        err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
-        raise typer.Exit(code=2) from None
-    for p in plot_run(log, _check_out_dir(out) if out is not None else path.parent):
+    paths = [r / "log.h5" if r.is_dir() else r for r in runs]
+    logs = []
+    for path in paths:
+        try:
+            logs.append(read_h5(path))
+        except (OSError, KeyError) as exc:
+            msg = f"{path}: not a readable rovtrack log ({exc})"
+            err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
+            raise typer.Exit(code=2) from None
+    if out is not None:
+        out_dir = _check_out_dir(out)
+    elif len(paths) == 1:
+        out_dir = paths[0].parent
+    else:
+        out_dir = Path(os.path.commonpath([p.parent.resolve() for p in paths]))
+    if len(logs) == 1:
+        written = plot_run(logs[0], out_dir)
+    else:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        written = plot_runs(list(zip(_run_labels(paths, logs), logs, strict=True)), out_dir)
+    for p in written:
         console.print(f"wrote {p}")
+
+
+def _run_labels(paths: list[Path], logs: list[SimLog]) -> list[str]:
+    """A distinct legend label per run: its name, with its seed, else its folder."""
+    names = [lg.name or p.parent.name for p, lg in zip(paths, logs, strict=True)]
+    if len(set(names)) < len(names):
+        names = [f"{n} (seed {lg.seed})" for n, lg in zip(names, logs, strict=True)]
+    if len(set(names)) < len(names):
+        names = [str(p.parent) for p in paths]
+    return names
 
 
 def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> None:

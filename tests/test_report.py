@@ -9,17 +9,19 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
-from PIL import Image
+from mpl_toolkits.mplot3d import Axes3D
 from typer.testing import CliRunner
 
 from rovtrack.cli import app
 from rovtrack.config import load_scenario
 from rovtrack.sim.log import read_h5
-from rovtrack.study import build, catalogue, figures, loading
+from rovtrack.study import build, catalogue, figures, loading, tables
 from rovtrack.study.reproduce import Job, paper_jobs, reproduce
+from tests import figcheck
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -83,15 +85,110 @@ def test_pngs_are_readable_sized_and_not_blank(built: build.ReportResult) -> Non
     pngs = [p for p in built.written if p.suffix == ".png"]
     assert len(pngs) == len(figures.FIGURES) + 2  # + feasibility + the literal-ESKF figure
     for p in pngs:
-        with Image.open(p) as im:
-            w, h = im.size
-            a = np.asarray(im.convert("RGB"), dtype=np.int64)
-        assert w >= 1000 and h >= 400, (p.name, im.size)  # 7.2 in at 200 dpi
-        assert a.var() > 0, p.name
-        colours = np.unique((a[..., 0] << 16) | (a[..., 1] << 8) | a[..., 2])
-        assert len(colours) > 20, p.name  # lines and text, not one colour
-        ink = np.mean(a.sum(axis=2) < 600)  # share of non-white pixels
-        assert ink > 0.005, (p.name, ink)
+        figcheck.png_is_drawn(p)  # 7.2 in at 200 dpi, lines and text, not one colour
+
+
+@pytest.fixture(scope="module")
+def drawn(results: Path) -> dict[str, object]:
+    """Every report figure as drawn (matplotlib figures, closed at the end)."""
+    every = loading.load_runs(results, loading.expected_runs())
+    runs = {n: r for n, r in every.items() if loading.usable(r)}
+    cases = tables.feasibility_cases(runs, CONFIGS)
+    out: dict[str, object] = {}
+    with plt.rc_context(figures.STYLE):
+        for m in figures.makers(runs, {}, cases):
+            fig, n = m.make()
+            if n:
+                out[m.stem] = fig
+            else:
+                plt.close(fig)
+        yield out
+    for fig in out.values():
+        plt.close(fig)  # type: ignore[arg-type]
+
+
+def test_every_figure_as_drawn(drawn: dict[str, object]) -> None:
+    """No text clipped, overlapping or running into another panel, >= 7 pt, no empty axes,
+    no 5 s of data on a 200 s axis, 3-D axes equal-aspect with z down."""
+    assert set(drawn) == {s.stem for s in figures.FIGURES} | {figures.FEASIBILITY_FIGURE,
+                                                               figures.ESKF_FIGURE}
+    for stem, fig in drawn.items():
+        assert figcheck.problems(fig) == [], stem
+
+
+def test_3d_paths_equal_aspect_z_down_estimate_drawn(drawn: dict[str, object]) -> None:
+    for spec in figures.FIGURES:
+        if spec.kind != "trajectories":
+            continue
+        axes = [a for a in drawn[spec.stem].axes if isinstance(a, Axes3D)]  # type: ignore[attr-defined]
+        assert len(axes) == 3, spec.stem
+        for ax in axes:
+            lims = np.array([ax.get_xlim(), ax.get_ylim(), ax.get_zlim()])
+            ranges = np.abs(lims[:, 1] - lims[:, 0])
+            box = np.asarray(ax._box_aspect)
+            assert np.allclose(box / box.max(), ranges / ranges.max()), spec.stem
+            assert ax.zaxis_inverted() and ax.get_zlabel() == "z (down) [m]"
+            estimates = [lab for lab in figcheck.labels(ax) if lab.startswith("estimate")]
+            assert len(estimates) == (2 if spec.noisy else 1), (spec.stem, estimates)
+            # the frame holds the true paths: the diverging estimate does not stretch it
+            for line in ax.get_lines():
+                pts = np.column_stack(line.get_data_3d())
+                pts = pts[np.all(np.isfinite(pts), axis=1)]
+                lo, hi = lims.min(axis=1), lims.max(axis=1)
+                assert np.all(pts >= lo - 1e-6) and np.all(pts <= hi + 1e-6), spec.stem
+        if spec.noisy:  # the literal ESKF's estimates run off: their exits are marked
+            fig = drawn[spec.stem]
+            labels = [t.get_text() for leg in fig.legends for t in leg.get_texts()]  # type: ignore[attr-defined]
+            assert "estimate leaves the frame (triangle)" in labels
+
+
+def test_diverged_time_axes_fit_the_data(results: Path, drawn: dict[str, object]) -> None:
+    """Figs 7, 12 and 13: the noisy runs diverge at 5.5 s of 10: the axes end there, the
+    divergence is marked inside each panel, its reason under the figure."""
+    for stem in ("fig07_sine_errors_noisy", "fig12_spiral_errors_noisy", "fig13_spiral_thrust_noisy"):
+        fig = drawn[stem]
+        panels = [a for a in fig.axes if a.get_lines()]  # type: ignore[attr-defined]
+        assert len(panels) in (3, 6)
+        for ax in panels:
+            name = ax.get_title().split("(")[-1].rstrip(")") if "thrust" in stem else None
+            xmax = ax.get_xlim()[1]
+            assert xmax < 7.0, (stem, xmax)  # 5.5 s + margin, not the 10 s planned
+            notes = [t for t in ax.texts if t.get_text().startswith("diverged at t = ")]
+            assert len(notes) == 1, stem
+            if name:
+                log = read_h5(results / name / "log.h5")
+                assert f"diverged at t = {log.diverged_time:g} s" in notes[0].get_text()
+        assert any(t.get_text().startswith("Divergence: ") for t in fig.texts), stem  # type: ignore[attr-defined]
+
+
+def test_thrust_figures_say_there_is_no_thrust_limit(drawn: dict[str, object]) -> None:
+    for stem in ("fig08_sine_thrust_clean", "fig13_spiral_thrust_noisy"):
+        leg = drawn[stem].legends[0]  # type: ignore[attr-defined]
+        assert "no thrust limit in the runs' config" in leg.get_title().get_text()
+
+
+def test_eskf_figure_log_scale_and_legend(drawn: dict[str, object]) -> None:
+    """Nothing non-positive on its log scales; the legend lists only lines drawn (the zero
+    true current of the no-current run is not drawn and a note says so)."""
+    fig = drawn[figures.ESKF_FIGURE]
+    legend = [t.get_text() for leg in fig.legends for t in leg.get_texts()]  # type: ignore[attr-defined]
+    drawn_labels = set()
+    for ax in fig.axes:  # type: ignore[attr-defined]
+        assert ax.get_yscale() == "log"
+        for line in ax.get_lines():
+            if line.get_transform() != ax.transData:
+                continue
+            y = np.asarray(line.get_ydata(), dtype=float)
+            assert np.isfinite(y).any() and not np.any(y[np.isfinite(y)] <= 0), line.get_label()
+            drawn_labels.add(line.get_label())
+    assert set(legend) - {"divergence (dotted line)"} <= drawn_labels
+    assert "true, no current" not in legend
+    assert any("'no current' is 0" in t.get_text() for t in fig.texts)  # type: ignore[attr-defined]
+
+
+def test_feasibility_figure_draws_the_bound(drawn: dict[str, object]) -> None:
+    for ax in drawn[figures.FEASIBILITY_FIGURE].axes:  # type: ignore[attr-defined]
+        assert figcheck.line_values(ax) == [1.0]
 
 
 def test_tables_set_ours_beside_the_paper(results: Path, built: build.ReportResult) -> None:
@@ -109,6 +206,34 @@ def test_tables_set_ours_beside_the_paper(results: Path, built: build.ReportResu
     honest = df[df.variant == "honest"]
     assert len(honest) == 3 and not honest.noise_in_cost.any()
     assert df[(df.variant == "literal") & (df.noise == "with")].noise_in_cost.all()
+
+
+def test_table2_gives_no_ratio_for_diverged_runs(built: build.ReportResult) -> None:
+    md = (built.out / "table2_spiral.md").read_text()
+    df = pd.read_csv(built.out / "table2_spiral.csv")
+    rows = [line for line in md.splitlines() if line.startswith("| ") and "---" not in line][1:]
+    assert len(rows) == len(df) == 9
+    for line, r in zip(rows, df.itertuples(), strict=True):
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if r.diverged:
+            assert cells[5] == cells[8] == tables.DIVERGED_RATIO
+            assert "(to the divergence)" in cells[10]
+        else:
+            assert cells[5].endswith("x") and cells[8].endswith("x")
+    assert f"{tables.DIVERGED_RATIO}: no ratio for a diverged run" in md
+    assert tables.DIVERGED_RATIO in (built.out / "report.md").read_text()
+
+
+def test_csv_counts_are_integers(built: build.ReportResult) -> None:
+    """Step counts as ``20``, not ``20.0`` (pandas reads them back as integers)."""
+    for name, cols in (("table2_spiral.csv", ("n_steps", "n_steps_planned")),
+                       ("table_sine.csv", ("n_steps", "n_steps_planned")),
+                       ("feasibility.csv", ("steps_over", "n_steps", "ramp_steps"))):
+        text = pd.read_csv(built.out / name, dtype=str)
+        for c in cols:
+            assert text[c].str.fullmatch(r"\d+").all(), (name, c, list(text[c]))
+    t2 = pd.read_csv(built.out / "table2_spiral.csv")
+    assert set(t2.n_steps_planned) == {20} and set(t2[t2.diverged].n_steps) == {11}
 
 
 def test_divergence_is_shown(built: build.ReportResult) -> None:

@@ -9,10 +9,9 @@ import math
 import shutil
 from pathlib import Path
 
-import numpy as np
+import matplotlib.pyplot as plt
 import pandas as pd
 import pytest
-from PIL import Image
 from typer.testing import CliRunner
 
 from rovtrack.cli import app
@@ -21,6 +20,7 @@ from rovtrack.sim.log import read_h5
 from rovtrack.sim.metrics import compute
 from rovtrack.study import build, catalogue, figures, loading, tables
 from rovtrack.study.reproduce import Job, reproduce, tuned_jobs
+from tests import figcheck
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -110,13 +110,28 @@ def test_tuned_pngs_are_not_blank(built: build.ReportResult) -> None:
     for stem in figures.TUNED_FIGURES.values():
         p = built.out / f"{stem}.png"
         assert p in built.written
-        with Image.open(p) as im:
-            w, h = im.size
-            a = np.asarray(im.convert("RGB"), dtype=np.int64)
-        assert w >= 1000 and h >= 400, (p.name, im.size)
-        colours = np.unique((a[..., 0] << 16) | (a[..., 1] << 8) | a[..., 2])
-        assert len(colours) > 20, p.name
-        assert np.mean(a.sum(axis=2) < 600) > 0.005, p.name
+        figcheck.png_is_drawn(p)
+
+
+def test_tuned_figures_as_drawn(results: Path) -> None:
+    """No clipped or overlapping text, no empty axes; the paper's three close averages are
+    one band per panel with their values written beside it, not three overlapping lines."""
+    tuned = loading.load_runs(results, loading.expected_tuned_runs())
+    tuned = {n: r for n, r in tuned.items() if loading.usable(r)}
+    with plt.rc_context(figures.STYLE):
+        for m in figures.makers({}, tuned, []):
+            if m.stem not in figures.TUNED_FIGURES.values():
+                continue
+            fig, n = m.make()
+            try:
+                assert n > 0 and figcheck.problems(fig, min_cover=None) == [], m.stem
+                for ax in fig.axes:
+                    assert figcheck.line_values(ax) == []  # no per-current paper lines
+                    bands = [p for p in ax.patches if "paper's averages" in p.get_label()]
+                    assert len(bands) == 1, m.stem
+                    assert any(t.get_text().startswith("paper: ") for t in ax.texts)
+            finally:
+                plt.close(fig)
 
 
 def test_report_builds_without_tuned_runs(results: Path, tmp_path: Path) -> None:

@@ -95,9 +95,29 @@ def to_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=list(COLUMNS) + [c for c in rows[0] if c not in COLUMNS])
 
 
+#: count columns, written as integers (``400``, not ``400.0``) also where a missing value
+#: (a failed sweep point, a missing run) made pandas hold them as floats; so are ``n_*``,
+#: ``*_steps`` and ``*_count`` columns
+INTEGER_COLUMNS = frozenset({"seed", "qp_failures", "diverged", "n_steps", "n_steps_planned", "n",
+                             "runs", "errors", "steps_over", "ramp_steps"})
+
+
+def _counts_as_integers(df: pd.DataFrame) -> pd.DataFrame:
+    ints = {}
+    for c in df.columns:
+        name = str(c)
+        if not (name in INTEGER_COLUMNS or name.startswith("n_") or name.endswith(("_steps", "_count"))):
+            continue
+        if pd.api.types.is_float_dtype(df[c]):
+            v = df[c].dropna().to_numpy()
+            if np.all(np.isfinite(v)) and np.array_equal(v, np.round(v)):
+                ints[name] = df[c].astype("Int64")
+    return df.assign(**ints) if ints else df
+
+
 def write_csv(df: pd.DataFrame, path: str | Path) -> Path:
-    """Write ``df`` to ``path`` atomically."""
+    """Write ``df`` to ``path`` atomically (count columns as integers)."""
     path = Path(path)
     with atomic_write(path) as tmp:
-        df.to_csv(tmp, index=False)
+        _counts_as_integers(df).to_csv(tmp, index=False)
     return path

@@ -245,9 +245,14 @@ def _report_md(
         L.append("CSV: [feasibility.csv](feasibility.csv).\n")
     L.append(f"## Figures {FIGURES[0].number}-{FIGURES[-1].number}\n")
     L.append(
-        "Desired path in black (the whole planned reference, also past a divergence); a red "
-        "x and a dotted line mark a divergence. Noisy figures show the literal run (noise in "
-        "the MPC cost) and the honest one. Each figure is also written as PDF.\n"
+        "Desired path in black (the whole planned reference, also past a divergence), the "
+        "true path solid and the estimate `x_hat` dashed in the run's colour; the 3-D paths are "
+        "drawn to equal scale on every axis with z (NED, positive down) downward, framed by "
+        "the true path and the reference (an estimate that leaves the frame is cut there and "
+        "marked by a triangle). A red x and a dotted vertical line mark a divergence; a "
+        "diverged run's time axis ends at its divergence. Colours are the colour-blind-safe "
+        "Okabe-Ito palette. Noisy figures show the literal run (noise in the MPC cost) and "
+        "the honest one. Each figure is also written as PDF.\n"
     )
     for spec in figures:
         num = f"Fig. {spec.number}"

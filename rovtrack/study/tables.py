@@ -120,6 +120,10 @@ def comparison_table(runs: dict[str, Run], trajectory: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+#: the ratio cell of a diverged row in the markdown tables
+DIVERGED_RATIO = "– (diverged)"
+
+
 def comparison_markdown(df: pd.DataFrame) -> str:
     header = [
         "current", "noise", "MPC cost", "paper average", "ours err_mean", "ratio",
@@ -134,17 +138,26 @@ def comparison_markdown(df: pd.DataFrame) -> str:
                 "missing", "", r.paper_rms_m, "missing", "", "", "", "",
             ])
             continue
+        window = f"{r.window_start_s:g} – {r.window_end_s:g}"
         if r.diverged:
             div = f"**at t = {r.diverged_time_s:g} s** ({int(r.n_steps)}/{int(r.n_steps_planned)} steps)"
+            # a pre-divergence transient is no comparison for the paper's whole-run numbers
+            ratio_mean = ratio_rms = DIVERGED_RATIO
+            window = f"**{window}** (to the divergence)"
         else:
             div = "no"
-        window = f"{r.window_start_s:g} – {r.window_end_s:g}"
+            ratio_mean, ratio_rms = _ratio(r.ratio_mean), _ratio(r.ratio_rms)
         rows.append([
             CURRENT_LABEL[r.current], r.noise, _cost_label(r), r.paper_average_m, r.err_mean_m,
-            _ratio(r.ratio_mean), r.paper_rms_m, r.rms_axis_mean_m, _ratio(r.ratio_rms),
-            r.err_rms_m, window, div,
+            ratio_mean, r.paper_rms_m, r.rms_axis_mean_m, ratio_rms, r.err_rms_m, window, div,
         ])
-    return markdown_table(header, rows, "lllrrrrrrrll")
+    table = markdown_table(header, rows, "lllrrrrrrrll")
+    if bool(df.diverged.any()):
+        table += (f"\n\n{DIVERGED_RATIO}: no ratio for a diverged run: its numbers cover only the "
+                  "window up to its divergence (column window), the paper's its whole run. The "
+                  "CSV keeps the ratio (`ratio_mean`, `ratio_rms`) beside `window_end_s` and "
+                  "`diverged`.")
+    return table
 
 
 def _cost_label(r: Any) -> str:
