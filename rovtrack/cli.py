@@ -7,33 +7,37 @@ completed is written, marked ``interrupted``), 1 anything else.
 
 from __future__ import annotations
 
-import contextlib
 import os
-import signal
-import tempfile
-import threading
-from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from rovtrack._version import __version__
+from rovtrack.cli_support import (
+    check_out_dir,
+    console,
+    err_console,
+    error,
+    exit_interrupted,
+    fail_config,
+    interruptible,
+)
 from rovtrack.config import ConfigError, load_scenario
 from rovtrack.experiment.executors import ExecutorKind
+
+if TYPE_CHECKING:
+    from rovtrack.sim.log import SimLog
 
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     help="Reproducible ESKF-based MPC trajectory-tracking experiments for ROVs.",
 )
-console = Console()
-err_console = Console(stderr=True, soft_wrap=True)
 
 ConfigArg = Annotated[Path, typer.Argument(help="scenario YAML file", show_default=False)]
 SetOpt = Annotated[
@@ -57,80 +61,13 @@ def main(
     """rovtrack: run, validate and report closed-loop ROV tracking experiments."""
 
 
-#: the exit code of an interrupted command (128 + SIGINT, as a shell reports it)
-EXIT_INTERRUPTED = 130
-
-
-def _error(msg: str, code: int = 2) -> typer.Exit:
-    err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
-    return typer.Exit(code=code)
-
-
-def _check_out_dir(path: Path, what: str = "output folder") -> Path:
-    """A folder the command will write must be a folder, or creatable, and writable: exit 2
-    before anything runs. Checked by creating it and a probe file in it (permission bits
-    alone say nothing for root, or on a read-only file system); the probe, and any folder
-    the check created, are removed again."""
-    existing = next((p for p in (path, *path.parents) if p.exists()), None)
-    if existing is not None and not existing.is_dir():
-        where = "is a file" if existing == path else f"is inside the file {existing}"
-        raise _error(f"{what} {path} {where}")
-    created = [p for p in (path, *path.parents) if not p.exists()]
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".rovtrack-probe-", dir=path)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        verb = "cannot be created" if not path.is_dir() else "is not writable"
-        raise _error(f"{what} {path} {verb}: {exc.strerror or exc}") from None
-    finally:
-        for p in created:  # deepest first; a folder something else wrote into stays
-            with contextlib.suppress(OSError):
-                p.rmdir()
-    return path
-
-
-def _raise_interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
-@contextlib.contextmanager
-def _interruptible() -> Iterator[None]:
-    """While a command runs, SIGTERM interrupts it as SIGINT (Ctrl-C) does (the previous
-    handler is restored after); an interrupt that no inner handler reported exits 130."""
-    installed = threading.current_thread() is threading.main_thread()  # else none can be set
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt) if installed else None
-    try:
-        yield
-    except KeyboardInterrupt:
-        err_console.print("interrupted", highlight=False, markup=False)
-        raise typer.Exit(code=EXIT_INTERRUPTED) from None
-    finally:
-        if installed:  # None: a handler not set from Python; the default is the nearest
-            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
-
-
-def _interrupted(msg: str) -> typer.Exit:
-    """One line on stderr, exit 130."""
-    err_console.print(msg, highlight=False, markup=False)
-    return typer.Exit(code=EXIT_INTERRUPTED)
-
-
-def _fail_config(exc: ConfigError) -> typer.Exit:
-    err_console.print("[red]error:[/red] invalid configuration", highlight=False)
-    for p in exc.problems:
-        err_console.print(f"  {exc.source}: {p}", highlight=False, markup=False)
-    return typer.Exit(code=2)
-
-
 @app.command()
 def validate(config: ConfigArg, set_: SetOpt = None) -> None:
     """Check a scenario file (and overrides) without running anything."""
     try:
         s = load_scenario(config, set_ or [])
     except ConfigError as exc:
-        raise _fail_config(exc) from None
+        raise fail_config(exc) from None
     console.print(f"{config}: valid ({s.name}: {s.sim.n_steps} steps of {s.sim.dt} s)")
 
 
@@ -156,7 +93,7 @@ def run_cmd(
 
     Interrupted (Ctrl-C, SIGTERM): writes the steps completed, marked interrupted; exit 130.
     """
-    with _interruptible():
+    with interruptible():
         _run(config, out, set_ or [], quiet, seeds, workers)
 
 
@@ -172,8 +109,8 @@ def _run(
     try:
         scenario = load_scenario(config, set_)
     except ConfigError as exc:
-        raise _fail_config(exc) from None
-    out_dir = _check_out_dir(out if out is not None else Path("results") / config.stem)
+        raise fail_config(exc) from None
+    out_dir = check_out_dir(out if out is not None else Path("results") / config.stem)
     n = scenario.sim.n_steps
     try:
         if quiet:
@@ -190,14 +127,14 @@ def _run(
                 result = run_to_dir(scenario, out_dir, progress=lambda k: bar.update(task, completed=k))
     except RunInterrupted as exc:
         o = exc.output
-        raise _interrupted(
+        raise exit_interrupted(
             f"interrupted at t = {o.log.n * scenario.sim.dt:g} s after {o.log.n} of {n} steps: "
             f"wrote {o.log_path} and {o.metrics_path} (marked interrupted)"
         ) from None
     except KeyboardInterrupt:
-        raise _interrupted("interrupted before the first step: nothing written") from None
+        raise exit_interrupted("interrupted before the first step: nothing written") from None
     except OSError as exc:  # the folder was checked; e.g. the disk filled up during the run
-        raise _error(f"could not write the results to {out_dir}: {exc}", code=1) from None
+        raise error(f"could not write the results to {out_dir}: {exc}", code=1) from None
     if not quiet:
         _summary(result.metrics, result.log.qp_status, result.log.diverged_reason)
         console.print(f"wrote {result.log_path} and {result.metrics_path}")
@@ -205,21 +142,54 @@ def _run(
 
 @app.command()
 def plot(
-    run: Annotated[Path, typer.Argument(help="a run folder (with log.h5) or a log.h5 file")],
-    out: Annotated[Path | None, typer.Option(help="output folder (default: the run folder)")] = None,
+    runs: Annotated[
+        list[Path],
+        typer.Argument(help="run folders (with log.h5) or log.h5 files; several are drawn together",
+                       show_default=False),
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(help="output folder (default: the run folder; for several runs the folder "
+                     "that holds them all)"),
+    ] = None,
 ) -> None:
-    """Draw one run (path, errors, attitude, current estimate, forces) into run.png/.pdf."""
-    from rovtrack.experiment.plots import plot_run
+    """Draw one run (path, errors, attitude, current estimate, forces, increments and their
+    bounds) into run.png/.pdf; several runs together (3-D paths overlaid, error norm per run
+    and, from 3 runs, their median and 10-90 % band) into runs.png/.pdf."""
+    from rovtrack.experiment.plots import plot_run, plot_runs
     from rovtrack.sim.log import read_h5
 
-    path = run / "log.h5" if run.is_dir() else run
-    try:
-        log = read_h5(path)
-    except (OSError, KeyError) as exc:
-        raise _error(f"{path}: not a readable rovtrack log ({exc})") from None
-    with _interruptible():
-        for p in plot_run(log, _check_out_dir(out if out is not None else path.parent)):
+    paths = [r / "log.h5" if r.is_dir() else r for r in runs]
+    logs = []
+    for path in paths:
+        try:
+            logs.append(read_h5(path))
+        except (OSError, KeyError) as exc:
+            raise error(f"{path}: not a readable rovtrack log ({exc})") from None
+    if out is not None:
+        out_dir = out
+    elif len(paths) == 1:
+        out_dir = paths[0].parent
+    else:
+        out_dir = Path(os.path.commonpath([p.parent.resolve() for p in paths]))
+    out_dir = check_out_dir(out_dir)
+    with interruptible():
+        if len(logs) == 1:
+            written = plot_run(logs[0], out_dir)
+        else:
+            written = plot_runs(list(zip(_run_labels(paths, logs), logs, strict=True)), out_dir)
+        for p in written:
             console.print(f"wrote {p}")
+
+
+def _run_labels(paths: list[Path], logs: list[SimLog]) -> list[str]:
+    """A distinct legend label per run: its name, with its seed, else its folder."""
+    names = [lg.name or p.parent.name for p, lg in zip(paths, logs, strict=True)]
+    if len(set(names)) < len(names):
+        names = [f"{n} (seed {lg.seed})" for n, lg in zip(names, logs, strict=True)]
+    if len(set(names)) < len(names):
+        names = [str(p.parent) for p in paths]
+    return names
 
 
 def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> None:
@@ -255,9 +225,9 @@ def _monte_carlo(
     try:
         plan = monte_carlo_plan(config, parse_seeds(seeds), set_)
     except ConfigError as exc:
-        raise _fail_config(exc) from None
+        raise fail_config(exc) from None
     # beside, not inside, the single run's folder: its metrics.csv has one row per seed
-    out_dir = _check_out_dir(out if out is not None else Path("results") / f"{config.stem}_seeds")
+    out_dir = check_out_dir(out if out is not None else Path("results") / f"{config.stem}_seeds")
     try:
         result = run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
     except SweepInterrupted as exc:
@@ -290,7 +260,7 @@ def sweep_cmd(
     Exit code 1 if any point raised (recorded in its row; re-running retries it); 130 if
     interrupted (the points that completed are kept and tabled; re-running resumes).
     """
-    with _interruptible():
+    with interruptible():
         _sweep(sweep_file, out, executor, scheduler, workers, keep_logs, quiet)
 
 
@@ -308,8 +278,8 @@ def _sweep(
     try:
         plan = load_sweep(sweep_file)
     except ConfigError as exc:
-        raise _fail_config(exc) from None
-    out_dir = _check_out_dir(out if out is not None else Path("results") / "sweeps" / sweep_file.stem)
+        raise fail_config(exc) from None
+    out_dir = check_out_dir(out if out is not None else Path("results") / "sweeps" / sweep_file.stem)
     try:
         result = run_sweep(
             plan, out_dir, executor=executor, workers=workers, scheduler=scheduler,
@@ -334,7 +304,7 @@ def _sweep_interrupted(exc: object) -> typer.Exit:
     r = exc.result
     done = r.skipped + r.computed
     tables = ", ".join(str(p) for p in r.files.values()) or "no tables"
-    return _interrupted(
+    return exit_interrupted(
         f"interrupted: {r.computed} points computed now, {done} done in all; records kept in "
         f"{r.out_dir / 'points'}, wrote {tables}; re-run the same command to resume"
     )
@@ -393,8 +363,8 @@ def reproduce_cmd(
         note = f" ({r.seconds:.1f} s{extra})" if r.status == "ran" else f" ({r.message})"
         console.print(f"{r.status:>7} {r.name}{note}", highlight=False, markup=False)
 
-    with _interruptible():
-        _check_out_dir(results, "results folder")
+    with interruptible():
+        check_out_dir(results, "results folder")
         job_list = paper_jobs(configs, set_ or [])
         if tuned:
             job_list += tuned_jobs(configs / "tuned", set_ or [])
@@ -414,7 +384,7 @@ def reproduce_cmd(
         if report:
             _build_report(results, None, configs)
         if interrupted:
-            raise _interrupted(f"interrupted: the finished runs are kept in {results}; "
+            raise exit_interrupted(f"interrupted: the finished runs are kept in {results}; "
                                "re-run the same command to resume")
     raise typer.Exit(code=1 if failed else 0)
 
@@ -430,11 +400,11 @@ def report_cmd(
     """Figures 4-13, Table 2, the sine table, the feasibility check, the tuned-scenario
     tables and figures and report.md from the run folders. Builds what exists and lists what
     is missing; exit 1 if no run was found."""
-    with _interruptible():
+    with interruptible():
         if out is not None:
-            _check_out_dir(out)
+            check_out_dir(out)
         elif results.is_dir():  # otherwise there is nothing to report (exit 1 below)
-            _check_out_dir(results / "report")
+            check_out_dir(results / "report")
         ok = _build_report(results, out, configs)
     raise typer.Exit(code=0 if ok else 1)
 
@@ -468,11 +438,6 @@ def run() -> None:  # pragma: no cover
 # --- exports and editor support (rovtrack.sim.export, rovtrack.config.schema) ----------------------
 
 
-def _fail_input(msg: str) -> typer.Exit:
-    err_console.print(f"[red]error:[/red] {escape(msg)}", highlight=False)
-    return typer.Exit(code=2)
-
-
 @app.command("export")
 def export_cmd(
     run: Annotated[
@@ -491,7 +456,7 @@ def export_cmd(
     try:
         written = export(run, format_, out)
     except ExportError as exc:
-        raise _fail_input(str(exc)) from None
+        raise error(str(exc)) from None
     except MissingDependency as exc:
         err_console.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False)
         raise typer.Exit(code=1) from None
@@ -515,7 +480,7 @@ def schema_cmd(
     try:
         check_writable(out)
     except ExportError as exc:
-        raise _fail_input(str(exc)) from None
+        raise error(str(exc)) from None
     with atomic_write(out) as tmp:
         tmp.write_text(text, encoding="utf-8")
     console.print(f"wrote {out}", highlight=False, markup=False, soft_wrap=True)
