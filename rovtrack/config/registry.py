@@ -17,6 +17,7 @@ from pydantic import BaseModel, Field
 from rovtrack._types import STRICT
 from rovtrack.config.plugins import PythonController, PythonEstimator
 from rovtrack.control.base import Controller
+from rovtrack.control.ltv import LtvMpc, LtvMpcConfig
 from rovtrack.control.mpc.controller import IncrementMpc
 from rovtrack.estimation.base import Estimator
 from rovtrack.estimation.eskf import EskfConfig, EskfEstimator
@@ -44,6 +45,7 @@ class Kind:
 
 CONTROLLERS: tuple[Kind, ...] = (
     Kind("mpc", MpcControllerConfig, lambda cfg, s: IncrementMpc(s.mpc)),
+    Kind("ltv_mpc", LtvMpcConfig, lambda cfg, s: LtvMpc(cfg)),
     Kind("python", PythonController, lambda cfg, s: cfg.build()),
 )
 ESTIMATORS: tuple[Kind, ...] = (
@@ -61,7 +63,7 @@ def _union(kinds: tuple[Kind, ...]) -> Any:
 
 
 if TYPE_CHECKING:  # the same unions spelled out for the type checker (a test keeps them equal)
-    ControllerConfig = MpcControllerConfig | PythonController
+    ControllerConfig = MpcControllerConfig | LtvMpcConfig | PythonController
     EstimatorConfig = EskfConfig | IdealConfig | PythonEstimator
 else:
     ControllerConfig = _union(CONTROLLERS)

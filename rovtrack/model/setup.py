@@ -16,7 +16,8 @@ import numpy as np
 
 from rovtrack._types import Array
 from rovtrack.model.allocation import PseudoInverseAllocator
-from rovtrack.model.vehicle import RovModel
+from rovtrack.model.plant import Integrator
+from rovtrack.model.vehicle import DynamicsForm, RovModel
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,7 +68,9 @@ class Setup:
     eqs 21-26 do); ``trajectory`` the reference object; ``allocation`` the thruster geometry
     ``T_r``; ``x0`` the scenario's nominal initial state ``[eta0; nu0]``, known a priori (the
     paper's filter starts from it: ``estimator.x0: initial``); ``oracle`` is ``None`` unless
-    the component declared ``oracle = True``.
+    the component declared ``oracle = True``; ``integrator``, ``substeps`` and ``dynamics``
+    say how the plant integrates (the scenario's ``plant:`` section), for a component's own
+    :class:`~rovtrack.model.exact.ExactModel`.
     """
 
     dt: float  # control period T [s]
@@ -78,6 +81,10 @@ class Setup:
     x0: Array
     duration: float  # simulated time [s]
     oracle: Oracle | None = None
+    # how the plant integrates (scenario.plant): for a component's own ExactModel
+    integrator: Integrator = Integrator.rk4  # truth integrator
+    substeps: int = 2  # integrator sub-steps per control period
+    dynamics: DynamicsForm = DynamicsForm.paper  # paper (M dnu/dt) or fossen (M dnu_r/dt)
 
 
 def wants_oracle(component: object) -> bool:

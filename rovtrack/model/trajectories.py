@@ -1,7 +1,9 @@
 """Reference trajectories (eqs 79-80), chosen by ``trajectory.kind``.
 
 Each returns the desired pose ``[x, y, z, phi, theta, psi]`` at given times, time-major
-``(len(t), 6)``. The paper never gives a desired attitude (PAPER_NOTES 10): it is the
+``(len(t), 6)``, and its analytic time derivatives ``velocity(t)`` (``d eta / dt``) and
+``acceleration(t)`` (``d^2 eta / dt^2``) in the same layout (the attitude is constant: its
+derivatives are zero). The paper never gives a desired attitude (PAPER_NOTES 10): it is the
 constant ``attitude`` field, zero by default. The formulas are evaluated past the end of the
 run too, so the MPC horizon always has a reference.
 """
@@ -36,6 +38,20 @@ class SineTrajectory(BaseModel):
         out[:, 3:] = arr(self.attitude)
         return out
 
+    def velocity(self, t: np.ndarray) -> Array:
+        """``d eta / dt`` [m/s, rad/s], ``(len(t), 6)``."""
+        out = np.zeros((len(t), 6))
+        out[:, 0] = self.x_rate
+        out[:, 1] = self.amplitude * self.omega * np.cos(self.omega * t)
+        out[:, 2] = self.z_rate
+        return out
+
+    def acceleration(self, t: np.ndarray) -> Array:
+        """``d^2 eta / dt^2`` [m/s^2, rad/s^2], ``(len(t), 6)``."""
+        out = np.zeros((len(t), 6))
+        out[:, 1] = -self.amplitude * self.omega**2 * np.sin(self.omega * t)
+        return out
+
 
 class SpiralTrajectory(BaseModel):
     """Eq 80: ``x = radius sin(omega t), y = radius cos(omega t), z = z_rate t``."""
@@ -53,6 +69,23 @@ class SpiralTrajectory(BaseModel):
         out[:, 1] = self.radius * np.cos(self.omega * t)
         out[:, 2] = self.z_rate * t
         out[:, 3:] = arr(self.attitude)
+        return out
+
+    def velocity(self, t: np.ndarray) -> Array:
+        """``d eta / dt`` [m/s, rad/s], ``(len(t), 6)``."""
+        out = np.zeros((len(t), 6))
+        rw = self.radius * self.omega
+        out[:, 0] = rw * np.cos(self.omega * t)
+        out[:, 1] = -rw * np.sin(self.omega * t)
+        out[:, 2] = self.z_rate
+        return out
+
+    def acceleration(self, t: np.ndarray) -> Array:
+        """``d^2 eta / dt^2`` [m/s^2, rad/s^2], ``(len(t), 6)``."""
+        out = np.zeros((len(t), 6))
+        rw2 = self.radius * self.omega**2
+        out[:, 0] = -rw2 * np.sin(self.omega * t)
+        out[:, 1] = -rw2 * np.cos(self.omega * t)
         return out
 
 

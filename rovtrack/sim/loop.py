@@ -86,6 +86,9 @@ def build(
         dt=dt, vehicle=RovModel(s.vehicle, restoring=s.plant.restoring), trajectory=s.trajectory,
         allocation=allocator, dims=Dims(n_thrusters=allocator.T_r.shape[1]),
         x0=np.concatenate([arr(s.initial.eta), arr(s.initial.nu)]), duration=n * dt,
+        integrator=s.plant.integrator,
+        substeps=s.plant.substeps,
+        dynamics=s.plant.dynamics,
     )
     return ClosedLoop(
         scenario=s, setup=setup, model=model,

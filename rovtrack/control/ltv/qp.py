@@ -1,0 +1,217 @@
+"""The condensed QP of the LTV MPC (:mod:`rovtrack.control.ltv.controller`), on piqp's dense
+solver, set up once and updated.
+
+Decision variable ``H = [h_0; ...; h_{N-1}]`` (6N), ``tau_i = tau(k-1) + sum_{j<=i} h_j``.
+Along the nominal ``(xbar_1..xbar_N, taubar_0..taubar_{N-1})`` rolled out from the estimate
+``x_0`` with the stage Jacobians ``A_i = dx_{i+1}/dx_i``, ``B_i = dx_{i+1}/dtau_i``::
+
+    dx_{i+1} = A_i dx_i + B_i dtau_i,   dx_0 = 0,   dtau_i = c_i + sum_{j<=i} h_j,
+    c_i = tau(k-1) - taubar_i
+
+so the predicted errors are ``e = e_free + Theta H`` with ``Theta`` (12N x 6N) block lower
+triangular, ``Theta_{i,j} = A_i Theta_{i-1,j} + B_i`` (j <= i, ``Theta_{j-1,j} = 0``), and
+``e_free = wrap(xbar - x_ref) + Theta D c`` (``D c``: the first differences of ``c``, since
+``dtau = L (D c + H)`` with ``L`` the block cumulative sum). The cost, halved (``1/2 H^T P H
++ q^T H``)::
+
+    sum_{i=1}^{N-1} |e_i|^2_Qx + |z_N|^2_Pa                   (terminal riccati)
+    sum_{i=1}^{N}   |e_i|^2_Qx + R_tau on tau_{N-1}          (terminal stage)
+    + sum_{i=0}^{N-1} |h_i - (ff_i - ff_{i-1})|^2_R_h + sum_{i=0}^{N-2} |tau_i - ff_i|^2_R_tau
+
+with ``Qx = diag(Q_pose, Q_vel)``, ``z_N = [e_N; tau_{N-1} - ff_{N-1}]`` (the augmented
+state of the DARE) and box bounds ``h_min <= h_i <= h_max``. Optional inequality rows:
+``|phi|, |theta| <= attitude_limit`` on the linearised predictions of ``x_1..x_N``, and
+``|T_r^+ tau_i| <= thrust_max`` (``kron(L, T_r^+)``, constant) for ``i = 0..N-1``.
+
+Solve: the unconstrained minimiser by Cholesky (``dposv``) first; if it satisfies every
+bound and row it is the QP's optimum (KKT with zero multipliers) and piqp is not called;
+otherwise piqp's dense interior-point solver (one instance, set up on the first call, then
+``update``). On failure the result is the nominal's own increments clipped to the box.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import piqp
+from scipy.linalg.lapack import dposv
+
+from rovtrack._types import Array, arr
+from rovtrack.control.ltv.config import LtvMpcConfig, Terminal
+from rovtrack.control.mpc.common import QP_FAILED, QP_MAX_ITER, QP_SOLVED
+
+_PI, _2PI = np.pi, 2.0 * np.pi
+
+
+class LtvQp:
+    """Condensing and solving, on preallocated buffers (see the module docstring)."""
+
+    def __init__(self, cfg: LtvMpcConfig, T_pinv: Array) -> None:
+        N = cfg.horizon
+        self.N, self.cfg = N, cfg
+        n6, n12 = 6 * N, 12 * N
+        self.riccati = cfg.terminal is Terminal.riccati
+        wx = np.concatenate([arr(cfg.Q_pose), arr(cfg.Q_vel)])
+        self._wx = np.tile(wx, N)  # stage weights of e_1..e_N
+        if self.riccati:
+            self._wx[-12:] = 0.0  # the terminal cost carries stage N
+        self.lo, self.hi = cfg.bounds()
+        self._H_lo, self._H_hi = np.tile(self.lo, N), np.tile(self.hi, N)
+        self._rh = np.tile(arr(cfg.R_h), N)
+        rt = arr(cfg.R_tau)
+        # R_tau on tau_0..tau_{N-2} (riccati: tau_{N-1} is in z_N) or tau_0..tau_{N-1}
+        self._rt = np.tile(rt, N)
+        if self.riccati:
+            self._rt[-6:] = 0.0
+        self._use_rt = bool(np.any(rt > 0))
+        L = np.kron(np.tril(np.ones((N, N))), np.eye(6))  # tau_i - tau(k-1) = (L H)_i
+        self._Pconst = np.diag(self._rh) + L.T @ (self._rt[:, None] * L)
+        # buffers
+        self.Theta = np.zeros((n12, n6))
+        self._T4 = self.Theta.reshape(N, 12, N, 6)
+        self._QT = np.zeros((n12, n6))
+        self._P = np.zeros((n6, n6), order="F")
+        self._q = np.zeros(n6)
+        self.e_free = np.zeros((N, 12))
+        self.w = np.zeros(n12)  # Theta D c: the forced response to the nominal's offset
+        self._dc = np.zeros((N, 6))
+        self._Mz = np.zeros((18, n6))
+        self._Mz[12:] = np.tile(np.eye(6), N)  # tau_{N-1} - tau(k-1) = [I .. I] H
+        self._az = np.zeros(18)
+        self._PM = np.zeros((18, n6))
+        self._tdev = np.zeros((N, 6))
+        # inequality rows: attitude (2 per predicted state), thrusters (7 per force)
+        self._att = cfg.attitude_limit
+        self._fmax = cfg.thrust_max
+        n_att = 2 * N if self._att is not None else 0
+        n_thr = T_pinv.shape[0] * N if self._fmax is not None else 0
+        self._n_att, self._n_thr = n_att, n_thr
+        self.n_ineq = n_att + n_thr
+        self._G = np.zeros((self.n_ineq, n6), order="F")
+        self._gl, self._gu = np.zeros(self.n_ineq), np.zeros(self.n_ineq)
+        self._T_pinv = T_pinv
+        if n_thr:
+            self._G[n_att:] = np.kron(np.tril(np.ones((N, N))), T_pinv)
+        self._att_rows = (12 * np.arange(N)[:, None] + np.array([3, 4])[None, :]).ravel()
+        self._solver: piqp.DenseSolver | None = None
+        self.H = np.zeros((N, 6))
+
+    # --- condensing -------------------------------------------------------------------
+    def build(
+        self, X: Array, A: Array, B: Array, x_ref: Array, tau_prev: Array, taubar: Array,
+        ff: Array, Pa: Array | None,
+    ) -> None:
+        """QP data along the nominal: ``X (N, 12)`` the rolled-out states ``x_1..x_N``,
+        ``A (N, 12, 12)``, ``B (N, 12, 6)`` the stage Jacobians at ``x_0..x_{N-1}``, ``x_ref
+        (N, 12)``, ``taubar (N, 6)`` the nominal forces, ``ff (N + 1, 6)`` the feed-forward
+        ``ff_{-1} .. ff_{N-1}``, ``Pa (18, 18)`` the terminal weight (riccati)."""
+        N = self.N
+        T, T4 = self.Theta, self._T4
+        T4[0, :, 0, :] = B[0]
+        for i in range(1, N):
+            r0, r1 = 12 * (i - 1), 12 * i
+            np.matmul(A[i], T[r0:r1, : 6 * i], out=T[r1 : r1 + 12, : 6 * i])
+            T4[i, :, :i, :] += B[i][:, None, :]
+            T4[i, :, i, :] = B[i]
+        # free response: wrap(xbar - x_ref) + Theta D c, c_i = tau_prev - taubar_i
+        dc = self._dc
+        np.subtract(tau_prev, taubar, out=dc)
+        dc[1:] = dc[1:] - dc[:-1].copy()
+        np.matmul(T, dc.reshape(-1), out=self.w)
+        e = np.subtract(X, x_ref, out=self.e_free)
+        e[:, 3:6] = (e[:, 3:6] + _PI) % _2PI - _PI
+        e += self.w.reshape(N, 12)
+        ev = e.reshape(-1)
+        # P = Theta^T Qx Theta + R_h + L^T R_tau L (+ terminal), q likewise (halved)
+        QT = np.multiply(self._wx[:, None], T, out=self._QT)
+        P, q = self._P, self._q
+        np.matmul(T.T, QT, out=P)
+        P += self._Pconst
+        np.matmul(ev, QT, out=q)
+        dff = ff[1:] - ff[:-1]
+        q -= self._rh * dff.reshape(-1)
+        if self._use_rt:  # q += L^T (R_tau (tau_prev - ff_i)): a reverse cumulative sum
+            td = np.subtract(tau_prev, ff[1:], out=self._tdev)
+            td *= self._rt.reshape(N, 6)
+            q += np.cumsum(td[::-1], axis=0)[::-1].reshape(-1)
+        if self.riccati and Pa is not None:
+            Mz, az = self._Mz, self._az
+            Mz[:12] = T[-12:]
+            az[:12] = e[-1]
+            az[12:] = tau_prev - ff[-1]
+            PM = np.matmul(Pa, Mz, out=self._PM)
+            P += Mz.T @ PM
+            q += az @ PM
+        if self.n_ineq:
+            self._rows(X, tau_prev)
+
+    def _rows(self, X: Array, tau_prev: Array) -> None:
+        na = self._n_att
+        if na:
+            lim = self._att
+            assert lim is not None
+            self._G[:na] = self.Theta[self._att_rows]
+            xa = (X[:, 3:5] + self.w.reshape(self.N, 12)[:, 3:5]).reshape(-1)
+            np.subtract(-lim, xa, out=self._gl[:na])
+            np.subtract(lim, xa, out=self._gu[:na])
+        if self._n_thr:
+            fmax = self._fmax
+            assert fmax is not None
+            f0 = np.tile(self._T_pinv @ tau_prev, self.N)
+            np.subtract(-fmax, f0, out=self._gl[na:])
+            np.subtract(fmax, f0, out=self._gu[na:])
+
+    # --- solving ----------------------------------------------------------------------
+    def _feasible(self, H: Array) -> bool:
+        if not ((H >= self._H_lo).all() and (H <= self._H_hi).all()):
+            return False
+        if self.n_ineq:
+            g = self._G @ H
+            return bool((g >= self._gl).all() and (g <= self._gu).all())
+        return True
+
+    def solve(self, tau_prev: Array, taubar: Array) -> tuple[Array, int, int, float]:
+        """``(H (N, 6), status, iterations, time [s])``; ``H`` is an internal buffer."""
+        t0 = time.perf_counter()
+        P, q, H = self._P, self._q, self.H.reshape(-1)
+        if self.cfg.unconstrained_first:
+            _, x, info = dposv(P, q, overwrite_a=False, overwrite_b=False)
+            if info == 0:
+                np.negative(x, out=H)
+                if self._feasible(H):
+                    return self.H, QP_SOLVED, 0, time.perf_counter() - t0
+        try:
+            if self._solver is None:
+                s = piqp.DenseSolver()
+                st = s.settings
+                st.max_iter, st.eps_abs, st.eps_rel = self.cfg.max_iter, self.cfg.eps_abs, self.cfg.eps_rel
+                st.compute_timings = False
+                G = self._G if self.n_ineq else None
+                gl = self._gl if self.n_ineq else None
+                gu = self._gu if self.n_ineq else None
+                s.setup(P, q, None, None, G, gl, gu, self._H_lo, self._H_hi)
+                self._solver = s
+            elif self.n_ineq:
+                self._solver.update(P=P, c=q, G=self._G, h_l=self._gl, h_u=self._gu)
+            else:
+                self._solver.update(P=P, c=q)
+            status = self._solver.solve()
+        except (RuntimeError, ValueError):
+            self._solver = None
+            status = None
+        it = 0
+        if status is not None:
+            res = self._solver.result  # type: ignore[union-attr]
+            it = int(res.info.iter)
+            x = np.asarray(res.x)
+            if status == piqp.PIQP_SOLVED and np.isfinite(x).all():
+                np.clip(x, self._H_lo, self._H_hi, out=H)
+                return self.H, QP_SOLVED, it, time.perf_counter() - t0
+        # fallback: the nominal's own increments, clipped to the box
+        code = QP_MAX_ITER if status == piqp.PIQP_MAX_ITER_REACHED else QP_FAILED
+        Hn = self.H
+        Hn[0] = taubar[0] - tau_prev
+        Hn[1:] = taubar[1:] - taubar[:-1]
+        np.clip(H, self._H_lo, self._H_hi, out=H)
+        return self.H, code, it, time.perf_counter() - t0
