@@ -71,6 +71,11 @@ class LtvMpcConfig(BaseModel):
         description="cost of the last stage: riccati (DARE of the augmented [x; tau] model with "
         "input h, at the reference at t_k+N) | stage (Q_pose, Q_vel, R_tau again)",
     )
+    terminal_R_scale: float = Field(
+        default=1000.0, gt=0,
+        description="the DARE's input weight is this times R_h: a terminal controller slower "
+        "than the stage cost's, whose cost-to-go suits a loop that meets the h bounds [-]",
+    )
     terminal_refresh: StrictInt = Field(
         default=20, ge=0,
         description="re-solve the terminal DARE every this many steps (0: once, at step 0) [steps]",

@@ -33,7 +33,11 @@ QP solved every step) with every modelling shortcut replaced:
   ``z+ = [[A, B], [0, I]] z + [B; I] u``, stage weights ``blkdiag(Q_pose, Q_vel, R_tau)``
   and ``R_h``: the infinite-horizon cost-to-go of this very cost, linearised at the
   reference at ``t_k+N`` (state ``[eta_ref; nu_ref]``, force ``tau_ff`` of the interval
-  after). Re-solved every ``terminal_refresh`` steps (0: once) or when that linearisation
+  after), with the input weight ``terminal_R_scale * R_h``: a terminal controller slower than
+  the stage cost's, whose cost-to-go suits a loop that meets the h bounds (with the stage
+  ``R_h`` the 5 m start of the spiral overshoots under the paper's bounds and rings for 30 s;
+  docs/improved.md). Solved by structure-preserving doubling (:func:`sda_dare`, ~0.3 ms;
+  ``scipy.linalg.solve_discrete_are`` as the fallback, ~2 ms). Re-solved every ``terminal_refresh`` steps (0: once) or when that linearisation
   moved by more than ``terminal_tol``; a failed DARE keeps the previous ``P_a`` (at step 0:
   the stage weights).
 * **Current.** ``Estimate.current`` is the body-frame ``nu_c``; the model takes the
@@ -68,14 +72,41 @@ from rovtrack.model.exact import ExactModel
 from rovtrack.model.setup import Setup
 
 
+def sda_dare(A: Array, B: Array, Q: Array, R: Array, tol: float = 1e-12, max_iter: int = 50) -> Array | None:
+    """The stabilising solution of ``P = A^T P A - A^T P B (R + B^T P B)^-1 B^T P A + Q`` by
+    the structure-preserving doubling algorithm (Chu, Fan, Lin 2005): with ``G = B R^-1 B^T``,
+    ``W = I + G_k H_k``, ``A+ = A_k W^-1 A_k``, ``G+ = G_k + A_k W^-1 G_k A_k^T``,
+    ``H+ = H_k + A_k^T H_k W^-1 A_k``, ``H_k -> P`` quadratically (7 iterations here, ~0.3 ms
+    for 18 states against ~1.5-3 ms for scipy's QZ method). ``None`` if not converged."""
+    n = len(A)
+    Ak, Gk, Hk = A.copy(), B @ np.linalg.solve(R, B.T), Q.copy()
+    eye = np.eye(n)
+    for _ in range(max_iter):
+        W = eye + Gk @ Hk
+        WiA = np.linalg.solve(W, Ak)
+        WiG = np.linalg.solve(W, Gk)
+        Hn = Hk + Ak.T @ Hk @ WiA
+        Gk = Gk + Ak @ WiG @ Ak.T
+        Ak = Ak @ WiA
+        if not np.isfinite(Hn).all():
+            return None
+        if np.linalg.norm(Hn - Hk) <= tol * np.linalg.norm(Hn):
+            return 0.5 * (Hn + Hn.T)
+        Hk = Hn
+    return None
+
+
 def augmented_dare(A: Array, B: Array, qx: Array, r_tau: Array, r_h: Array) -> Array:
     """``P_a`` (18x18) of the DARE of ``z+ = [[A, B], [0, I]] z + [B; I] u`` with stage
-    cost ``z^T blkdiag(qx, r_tau) z + u^T diag(r_h) u`` (diagonal weights as vectors)."""
+    cost ``z^T blkdiag(qx, r_tau) z + u^T diag(r_h) u`` (diagonal weights as vectors):
+    :func:`sda_dare`, or ``scipy.linalg.solve_discrete_are`` if doubling does not converge."""
     Aa = np.zeros((18, 18))
     Aa[:12, :12], Aa[:12, 12:], Aa[12:, 12:] = A, B, np.eye(6)
     Ba = np.vstack([B, np.eye(6)])
-    Qa = np.diag(np.concatenate([qx, r_tau]))
-    P = solve_discrete_are(Aa, Ba, Qa, np.diag(r_h))
+    Qa, R = np.diag(np.concatenate([qx, r_tau])), np.diag(r_h)
+    P = sda_dare(Aa, Ba, Qa, R)
+    if P is None:
+        P = solve_discrete_are(Aa, Ba, Qa, R)
     return 0.5 * (P + P.T)
 
 
@@ -92,11 +123,11 @@ class LtvMpc:
         self.model = ExactModel(setup.vehicle, setup.dt, setup.integrator, setup.substeps, setup.dynamics)
         n_rows = int(round(setup.duration / setup.dt)) + N + 3
         self.table = ReferenceTable(setup.trajectory, setup.vehicle, setup.dt, setup.dynamics,
-                                    n_rows, cfg.feedforward_at)
+                                    n_rows, N + 2, cfg.feedforward_at)
         self.qp = LtvQp(cfg, setup.allocation.T_pinv)
         self._qx = np.concatenate([arr(cfg.Q_pose), arr(cfg.Q_vel)])
         self._rt, self._rh = arr(cfg.R_tau), arr(cfg.R_h)
-        self._ff = np.zeros((N + 2, 6))  # tau_ff of the intervals k-1 .. k+N
+        self._ff = self.table.ff if cfg.feedforward else np.zeros((N + 2, 6))  # intervals k-1 .. k+N
         self._xref = np.zeros((N, 12))
         self._taubar = np.zeros((N, 6))
         self._plan: Array | None = None  # the last plan tau_0..tau_{N-1}
@@ -136,14 +167,17 @@ class LtvMpc:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                Pa = augmented_dare(np.array(A), np.array(B), self._qx, self._rt, self._rh)
+                Pa = augmented_dare(np.array(A), np.array(B), self._qx, self._rt,
+                                    self._rh * cfg.terminal_R_scale)
             if not np.isfinite(Pa).all():
                 raise np.linalg.LinAlgError("non-finite DARE solution")
         except (np.linalg.LinAlgError, ValueError):
             if self.Pa is None:  # the stage weights, until a DARE succeeds
                 self.Pa = np.diag(np.concatenate([self._qx, self._rt]))
+                self.qp.set_terminal(self.Pa)
             return False
         self.Pa = Pa
+        self.qp.set_terminal(Pa)
         self._P_lin = (np.array(A), np.array(B))
         return True
 
@@ -169,7 +203,7 @@ class LtvMpc:
         x0 = estimate.x
         vc = self.inertial_current(estimate)
         if cfg.feedforward:
-            self.table.feedforward(k, N + 2, vc, self._ff)
+            self.table.feedforward(k, vc)  # into self._ff
         else:
             self._ff[...] = tau_prev
         xr = self._xref
@@ -185,7 +219,7 @@ class LtvMpc:
         H = self.qp.H
         for _ in range(cfg.sqp_iterations):
             X, A, B = self.model.rollout(x0, taubar, vc)
-            self.qp.build(X, A, B, xr, tau_prev, taubar, ff, self.Pa)
+            self.qp.build(X, A, B, xr, tau_prev, taubar, ff)
             H, st, it, tq = self.qp.solve(tau_prev, taubar)
             status, iters, qp_time = max(status, st), iters + it, qp_time + tq
             taubar = np.cumsum(H, axis=0)

@@ -8,10 +8,10 @@ Along the nominal ``(xbar_1..xbar_N, taubar_0..taubar_{N-1})`` rolled out from t
     dx_{i+1} = A_i dx_i + B_i dtau_i,   dx_0 = 0,   dtau_i = c_i + sum_{j<=i} h_j,
     c_i = tau(k-1) - taubar_i
 
-so the predicted errors are ``e = e_free + Theta H`` with ``Theta`` (12N x 6N) block lower
-triangular, ``Theta_{i,j} = A_i Theta_{i-1,j} + B_i`` (j <= i, ``Theta_{j-1,j} = 0``), and
-``e_free = wrap(xbar - x_ref) + Theta D c`` (``D c``: the first differences of ``c``, since
-``dtau = L (D c + H)`` with ``L`` the block cumulative sum). The cost, halved (``1/2 H^T P H
+so the predicted errors are ``e = e_free + Theta H`` with ``Theta = G L`` (12N x 6N),
+``G_{i,l} = dx_{i+1}/dtau_l = A_i G_{i-1,l}`` (l < i), ``G_{i,i} = B_i``, block lower
+triangular, ``L`` the block cumulative sum (``dtau = c + L H``), and
+``e_free = wrap(xbar - x_ref) + G c``. The cost, halved (``1/2 H^T P H
 + q^T H``)::
 
     sum_{i=1}^{N-1} |e_i|^2_Qx + |z_N|^2_Pa                   (terminal riccati)
@@ -53,9 +53,14 @@ class LtvQp:
         n6, n12 = 6 * N, 12 * N
         self.riccati = cfg.terminal is Terminal.riccati
         wx = np.concatenate([arr(cfg.Q_pose), arr(cfg.Q_vel)])
-        self._wx = np.tile(wx, N)  # stage weights of e_1..e_N
-        if self.riccati:
-            self._wx[-12:] = 0.0  # the terminal cost carries stage N
+        # weighted rows: sqrt(Qx) e_i of the stages e_1..e_N (riccati: e_1..e_{N-1}, then
+        # the 18 rows Lc^T z_N of the terminal cost, P_a = Lc Lc^T)
+        self._ns = 12 * (N - 1) if self.riccati else 12 * N
+        self._sw = np.sqrt(np.tile(wx, N)[: self._ns])
+        n_rows = self._ns + (18 if self.riccati else 0)
+        self._Tw = np.zeros((n_rows, n6))
+        self._ew = np.zeros(n_rows)
+        self._LcT: Array | None = None
         self.lo, self.hi = cfg.bounds()
         self._H_lo, self._H_hi = np.tile(self.lo, N), np.tile(self.hi, N)
         self._rh = np.tile(arr(cfg.R_h), N)
@@ -67,19 +72,20 @@ class LtvQp:
         self._use_rt = bool(np.any(rt > 0))
         L = np.kron(np.tril(np.ones((N, N))), np.eye(6))  # tau_i - tau(k-1) = (L H)_i
         self._Pconst = np.diag(self._rh) + L.T @ (self._rt[:, None] * L)
-        # buffers
+        self._L = L
+        # buffers (the blocks above the diagonal of G stay zero)
+        self._G = np.zeros((n12, n6))
+        self._G4 = self._G.reshape(N, 12, N, 6)
         self.Theta = np.zeros((n12, n6))
-        self._T4 = self.Theta.reshape(N, 12, N, 6)
-        self._QT = np.zeros((n12, n6))
-        self._P = np.zeros((n6, n6), order="F")
+        self._Pc = np.zeros((n6, n6))  # C-ordered and symmetric: its transpose is piqp's F-order P
+        self._P = self._Pc.T
         self._q = np.zeros(n6)
         self.e_free = np.zeros((N, 12))
-        self.w = np.zeros(n12)  # Theta D c: the forced response to the nominal's offset
+        self.w = np.zeros(n12)  # G c: the response to the offset c of tau(k-1) from the nominal
         self._dc = np.zeros((N, 6))
         self._Mz = np.zeros((18, n6))
         self._Mz[12:] = np.tile(np.eye(6), N)  # tau_{N-1} - tau(k-1) = [I .. I] H
         self._az = np.zeros(18)
-        self._PM = np.zeros((18, n6))
         self._tdev = np.zeros((N, 6))
         # inequality rows: attitude (2 per predicted state), thrusters (7 per force)
         self._att = cfg.attitude_limit
@@ -88,11 +94,11 @@ class LtvQp:
         n_thr = T_pinv.shape[0] * N if self._fmax is not None else 0
         self._n_att, self._n_thr = n_att, n_thr
         self.n_ineq = n_att + n_thr
-        self._G = np.zeros((self.n_ineq, n6), order="F")
+        self._Gin = np.zeros((self.n_ineq, n6), order="F")
         self._gl, self._gu = np.zeros(self.n_ineq), np.zeros(self.n_ineq)
         self._T_pinv = T_pinv
         if n_thr:
-            self._G[n_att:] = np.kron(np.tril(np.ones((N, N))), T_pinv)
+            self._Gin[n_att:] = np.kron(np.tril(np.ones((N, N))), T_pinv)
         self._att_rows = (12 * np.arange(N)[:, None] + np.array([3, 4])[None, :]).ravel()
         self._solver: piqp.DenseSolver | None = None
         self.H = np.zeros((N, 6))
@@ -100,58 +106,71 @@ class LtvQp:
     # --- condensing -------------------------------------------------------------------
     def build(
         self, X: Array, A: Array, B: Array, x_ref: Array, tau_prev: Array, taubar: Array,
-        ff: Array, Pa: Array | None,
+        ff: Array,
     ) -> None:
         """QP data along the nominal: ``X (N, 12)`` the rolled-out states ``x_1..x_N``,
         ``A (N, 12, 12)``, ``B (N, 12, 6)`` the stage Jacobians at ``x_0..x_{N-1}``, ``x_ref
         (N, 12)``, ``taubar (N, 6)`` the nominal forces, ``ff (N + 1, 6)`` the feed-forward
-        ``ff_{-1} .. ff_{N-1}``, ``Pa (18, 18)`` the terminal weight (riccati)."""
+        ``ff_{-1} .. ff_{N-1}``; the terminal weight is :meth:`set_terminal`'s."""
         N = self.N
-        T, T4 = self.Theta, self._T4
-        T4[0, :, 0, :] = B[0]
+        # G_{i,l} = dx_{i+1}/dtau_l = A_i G_{i-1,l} (l < i), G_{i,i} = B_i; Theta = G L
+        G, G4, T = self._G, self._G4, self.Theta
+        G4[0, :, 0, :] = B[0]
         for i in range(1, N):
             r0, r1 = 12 * (i - 1), 12 * i
-            np.matmul(A[i], T[r0:r1, : 6 * i], out=T[r1 : r1 + 12, : 6 * i])
-            T4[i, :, :i, :] += B[i][:, None, :]
-            T4[i, :, i, :] = B[i]
-        # free response: wrap(xbar - x_ref) + Theta D c, c_i = tau_prev - taubar_i
-        dc = self._dc
-        np.subtract(tau_prev, taubar, out=dc)
-        dc[1:] = dc[1:] - dc[:-1].copy()
-        np.matmul(T, dc.reshape(-1), out=self.w)
+            np.matmul(A[i], G[r0:r1, : 6 * i], out=G[r1 : r1 + 12, : 6 * i])
+            G4[i, :, i, :] = B[i]
+        np.matmul(G, self._L, out=T)
+        # free response: wrap(xbar - x_ref) + G c, c_i = tau_prev - taubar_i
+        c = np.subtract(tau_prev, taubar, out=self._dc)
+        np.matmul(G, c.reshape(-1), out=self.w)
         e = np.subtract(X, x_ref, out=self.e_free)
         e[:, 3:6] = (e[:, 3:6] + _PI) % _2PI - _PI
         e += self.w.reshape(N, 12)
         ev = e.reshape(-1)
-        # P = Theta^T Qx Theta + R_h + L^T R_tau L (+ terminal), q likewise (halved)
-        QT = np.multiply(self._wx[:, None], T, out=self._QT)
-        P, q = self._P, self._q
-        np.matmul(T.T, QT, out=P)
-        P += self._Pconst
-        np.matmul(ev, QT, out=q)
+        # P = Tw^T Tw + R_h + L^T R_tau L, q = Tw^T ew - R_h dff + L^T R_tau (tau_prev - ff)
+        ns, Tw, ew = self._ns, self._Tw, self._ew
+        np.multiply(self._sw[:, None], T[:ns], out=Tw[:ns])
+        np.multiply(self._sw, ev[:ns], out=ew[:ns])
+        if self.riccati:
+            LcT = self._LcT
+            if LcT is None:
+                raise ValueError("terminal riccati: set_terminal(P_a) first")
+            Mz, az = self._Mz, self._az
+            Mz[:12] = T[-12:]
+            az[:12] = e[-1]
+            np.subtract(tau_prev, ff[-1], out=az[12:])
+            np.matmul(LcT, Mz, out=Tw[ns:])
+            np.matmul(LcT, az, out=ew[ns:])
+        Pc, q = self._Pc, self._q
+        np.matmul(Tw.T, Tw, out=Pc)
+        Pc += self._Pconst
+        np.matmul(ew, Tw, out=q)
         dff = ff[1:] - ff[:-1]
         q -= self._rh * dff.reshape(-1)
         if self._use_rt:  # q += L^T (R_tau (tau_prev - ff_i)): a reverse cumulative sum
             td = np.subtract(tau_prev, ff[1:], out=self._tdev)
             td *= self._rt.reshape(N, 6)
             q += np.cumsum(td[::-1], axis=0)[::-1].reshape(-1)
-        if self.riccati and Pa is not None:
-            Mz, az = self._Mz, self._az
-            Mz[:12] = T[-12:]
-            az[:12] = e[-1]
-            az[12:] = tau_prev - ff[-1]
-            PM = np.matmul(Pa, Mz, out=self._PM)
-            P += Mz.T @ PM
-            q += az @ PM
         if self.n_ineq:
             self._rows(X, tau_prev)
+
+    def set_terminal(self, Pa: Array) -> None:
+        """The terminal weight ``P_a`` (18x18, riccati): stored as ``Lc^T`` with
+        ``P_a = Lc Lc^T`` (Cholesky; a symmetric square root by ``eigh`` if ``P_a`` is only
+        semi-definite)."""
+        try:
+            self._LcT = np.linalg.cholesky(Pa).T.copy()
+        except np.linalg.LinAlgError:
+            lam, V = np.linalg.eigh(Pa)
+            self._LcT = (V * np.sqrt(np.maximum(lam, 0.0))).T.copy()
 
     def _rows(self, X: Array, tau_prev: Array) -> None:
         na = self._n_att
         if na:
             lim = self._att
             assert lim is not None
-            self._G[:na] = self.Theta[self._att_rows]
+            self._Gin[:na] = self.Theta[self._att_rows]
             xa = (X[:, 3:5] + self.w.reshape(self.N, 12)[:, 3:5]).reshape(-1)
             np.subtract(-lim, xa, out=self._gl[:na])
             np.subtract(lim, xa, out=self._gu[:na])
@@ -167,7 +186,7 @@ class LtvQp:
         if not ((H >= self._H_lo).all() and (H <= self._H_hi).all()):
             return False
         if self.n_ineq:
-            g = self._G @ H
+            g = self._Gin @ H
             return bool((g >= self._gl).all() and (g <= self._gu).all())
         return True
 
@@ -187,13 +206,13 @@ class LtvQp:
                 st = s.settings
                 st.max_iter, st.eps_abs, st.eps_rel = self.cfg.max_iter, self.cfg.eps_abs, self.cfg.eps_rel
                 st.compute_timings = False
-                G = self._G if self.n_ineq else None
+                G = self._Gin if self.n_ineq else None
                 gl = self._gl if self.n_ineq else None
                 gu = self._gu if self.n_ineq else None
                 s.setup(P, q, None, None, G, gl, gu, self._H_lo, self._H_hi)
                 self._solver = s
             elif self.n_ineq:
-                self._solver.update(P=P, c=q, G=self._G, h_l=self._gl, h_u=self._gu)
+                self._solver.update(P=P, c=q, G=self._Gin, h_l=self._gl, h_u=self._gu)
             else:
                 self._solver.update(P=P, c=q)
             status = self._solver.solve()

@@ -11,14 +11,15 @@ feed-forward along the reference, tabulated once per run.
   ``nu_r = nu_ref - [R(eta_ref)^T v_c; 0]`` (eq 5 solved for tau, the paper's form; the
   Fossen form adds ``M omega x nu_c``), ``v_c`` the estimated inertial current: the same
   terms as :meth:`rovtrack.model.vehicle.RovModel.nu_dot`. The parts that do not depend on
-  the current (``M nu_ref_dot + g``, ``R^T``) are tabulated; the current-dependent ones are
-  evaluated per step on ``N + 2`` rows.
+  the current (``M nu_ref_dot + g``, ``R``) are tabulated; the current-dependent ones are
+  evaluated per step on ``N + 2`` rows by one CasADi function (virtual machine).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from rovtrack._types import Array
@@ -94,35 +95,60 @@ def restoring_rows(model: RovModel, eta: Array) -> Array:
     return out
 
 
+def _feedforward_function(model: RovModel, fossen: bool, n: int) -> ca.Function:
+    """CasADi function ``(nu (6, n), R (9, n), base (6, n), v_c (3)) -> tau_ff (6, n)``:
+    ``base + C(nu_r) nu_r + D(nu_r) nu_r (+ M omega x nu_c)`` row by row, ``nu_c = R^T v_c``
+    (each column of ``R`` is a row-major ``R``, read column-major: ``R^T``). Evaluated in
+    CasADi's virtual machine (no compiler needed): ~5 us for 12 rows, 8x numpy's."""
+    nu, Rm, base, v = ca.SX.sym("nu", 6, n), ca.SX.sym("R", 9, n), ca.SX.sym("b", 6, n), ca.SX.sym("v", 3)
+    md, dl, dq = model.Mdiag, model.D_lin, model.D_quad
+    cols = []
+    for j in range(n):
+        nc = ca.mtimes(ca.reshape(Rm[:, j], 3, 3), v)  # nu_c = R^T v_c (eq 16)
+        vr, w = nu[0:3, j] - nc, nu[3:6, j]
+        a, b = md[:3] * vr, md[3:] * w
+        # C(nu_r) nu_r = [-(a x w); -(a x v_r) - (b x w)] (m2c), D(nu_r) nu_r
+        nr = ca.vertcat(vr, w)
+        f = base[:, j] + ca.vertcat(ca.cross(w, a), ca.cross(vr, a) + ca.cross(w, b))
+        f += (dl + dq * ca.fabs(nr)) * nr
+        if fossen:  # the plant adds M nu_c_dot = -M (w x nu_c): tau carries +M (w x nu_c)
+            f[0:3] += md[:3] * ca.cross(w, nc)
+        cols.append(f)
+    return ca.Function("tau_ff", [nu, Rm, base, v], [ca.horzcat(*cols)], {"cse": True})
+
+
 class ReferenceTable:
     """The reference over a run, on the control grid ``t_k = k dt``.
 
     ``nu_ref(k, n)``: ``(n, 6)`` body reference velocities at ``t_{k+1} .. t_{k+n}``;
-    ``feedforward(k, n, v_c)``: ``(n, 6)`` forces of the intervals ``k-1 .. k+n-2``, each
+    ``feedforward(k, v_c)``: ``(n_ff, 6)`` forces of the intervals ``k-1 .. k+n_ff-2``, each
     evaluated at ``t_i + at dt``. The table grows when a step reads past its end.
     """
 
     def __init__(
         self, trajectory: Any, model: RovModel, dt: float, form: DynamicsForm, n_rows: int,
-        at: float = 0.5,
+        n_ff: int, at: float = 0.5,
     ) -> None:
         self.trajectory, self.model, self.dt, self.at = trajectory, model, dt, at
-        self.fossen = form is DynamicsForm.fossen
-        self.md = model.Mdiag.copy()
-        self.dl, self.dq = model.D_lin.copy(), model.D_quad.copy()
+        self.n_ff = n_ff
+        self._fn = _feedforward_function(model, form is DynamicsForm.fossen, n_ff)
+        self._buf, self._eval = self._fn.buffer()
+        self._vc = np.zeros(3)
+        self.ff = np.zeros((n_ff, 6))  # the result (CasADi's (6, n) column-major)
+        self._buf.set_arg(3, memoryview(self._vc))  # type: ignore[arg-type]
+        self._buf.set_res(0, memoryview(self.ff))  # type: ignore[arg-type]
         self._n = 0
         self._grow(n_rows)
 
     def _grow(self, n_rows: int) -> None:
-        dt = self.dt
+        dt, model = self.dt, self.model
         k = np.arange(n_rows, dtype=np.float64)
         _, self._nu, _ = reference_kinematics(self.trajectory, k * dt)
         # feed-forward row m: the interval m - 1, at t = (m - 1 + at) dt
         eta, nu, nud = reference_kinematics(self.trajectory, (k - 1.0 + self.at) * dt)
-        self._ff_eta = eta
-        self._ff_nu_T = np.ascontiguousarray(nu.T)  # (6, n): rows are components
-        self._ff_Rt = np.ascontiguousarray(rotations(eta).transpose(0, 2, 1))  # R^T
-        self._ff_base_T = np.ascontiguousarray((self.md * nud + restoring_rows(self.model, eta)).T)
+        self._ff_nu = nu
+        self._ff_R = np.ascontiguousarray(rotations(eta).reshape(n_rows, 9))
+        self._ff_base = np.ascontiguousarray(model.Mdiag * nud + restoring_rows(model, eta))
         self._n = n_rows
 
     def _ensure(self, last: int) -> None:
@@ -133,34 +159,35 @@ class ReferenceTable:
         self._ensure(k + n)
         return self._nu[k + 1 : k + 1 + n]
 
-    def feedforward(self, k: int, n: int, v_c: Array, out: Array) -> Array:
-        """``out (n, 6)`` = tau_ff of the intervals ``k-1 .. k+n-2`` with the inertial current
-        ``v_c`` (3) held."""
+    def feedforward(self, k: int, v_c: Array) -> Array:
+        """``tau_ff (n_ff, 6)`` of the intervals ``k-1 .. k+n_ff-2`` with the inertial
+        current ``v_c`` (3) held; an internal buffer, overwritten by the next call."""
+        n = self.n_ff
         self._ensure(k + n)
         sl = slice(k, k + n)
-        nc = self._ff_Rt[sl] @ v_c[:3]  # (n, 3): nu_c = R^T v_c (eq 16)
-        nu = self._ff_nu_T[:, sl]
-        ur, vr, wr = nu[0] - nc[:, 0], nu[1] - nc[:, 1], nu[2] - nc[:, 2]
-        p, q, r = nu[3], nu[4], nu[5]
-        md, dl, dq = self.md, self.dl, self.dq
-        a1, a2, a3 = md[0] * ur, md[1] * vr, md[2] * wr
-        b1, b2, b3 = md[3] * p, md[4] * q, md[5] * r
-        base = self._ff_base_T[:, sl]
-        o = out.T  # (6, n) view
-        # tau = M nu_dot + C(nu_r) nu_r + D(nu_r) nu_r + g (the terms of RovModel.nu_dot)
-        o[0] = base[0] - (a2 * r - a3 * q) + (dl[0] + dq[0] * np.abs(ur)) * ur
-        o[1] = base[1] - (a3 * p - a1 * r) + (dl[1] + dq[1] * np.abs(vr)) * vr
-        o[2] = base[2] - (a1 * q - a2 * p) + (dl[2] + dq[2] * np.abs(wr)) * wr
-        o[3] = base[3] - (a2 * wr - a3 * vr) - (b2 * r - b3 * q) + (dl[3] + dq[3] * np.abs(p)) * p
-        o[4] = base[4] - (a3 * ur - a1 * wr) - (b3 * p - b1 * r) + (dl[4] + dq[4] * np.abs(q)) * q
-        o[5] = base[5] - (a1 * vr - a2 * ur) - (b1 * q - b2 * p) + (dl[5] + dq[5] * np.abs(r)) * r
-        if self.fossen:  # the plant adds M nu_c_dot = -M omega x nu_c: tau carries +M omega x nu_c
-            o[0] += md[0] * (q * nc[:, 2] - r * nc[:, 1])
-            o[1] += md[1] * (r * nc[:, 0] - p * nc[:, 2])
-            o[2] += md[2] * (p * nc[:, 1] - q * nc[:, 0])
-        return out
+        buf = self._buf
+        buf.set_arg(0, memoryview(self._ff_nu[sl]))  # type: ignore[arg-type]
+        buf.set_arg(1, memoryview(self._ff_R[sl]))  # type: ignore[arg-type]
+        buf.set_arg(2, memoryview(self._ff_base[sl]))  # type: ignore[arg-type]
+        self._vc[:] = v_c[:3]
+        self._eval()
+        return self.ff
 
     def pose_velocity(self, t: float) -> Array:
-        """``[eta_ref; nu_ref]`` (12) at ``t`` (any time; the DARE's linearisation point)."""
+        """``[eta_ref; nu_ref]`` (12) at ``t`` (any time)."""
         eta, nu, _ = reference_kinematics(self.trajectory, np.array([t]))
         return np.concatenate([eta[0], nu[0]])
+
+
+def inverse_dynamics(model: RovModel, form: DynamicsForm, eta: Array, nu: Array, nu_dot: Array,
+                     v_c: Array) -> Array:
+    """Eq 5 solved for ``tau`` at one point, with :meth:`RovModel.coriolis` and
+    :meth:`RovModel.damping` (the matrix forms; a reference for the tests)."""
+    nu_c = model.nu_c_body(eta, v_c)
+    nu_r = nu - nu_c
+    tau = model.M @ nu_dot + (model.coriolis(nu_r) + model.damping(nu_r)) @ nu_r + model.restoring(eta)
+    if form is DynamicsForm.fossen:
+        nu_c_dot = np.zeros(6)
+        nu_c_dot[:3] = -np.cross(nu[3:], nu_c[:3])
+        tau -= model.M @ nu_c_dot
+    return tau
