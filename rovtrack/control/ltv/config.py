@@ -41,7 +41,7 @@ class LtvMpcConfig(BaseModel):
     kind: Literal["ltv_mpc"] = "ltv_mpc"
     horizon: StrictInt = Field(default=10, ge=1, le=200, description="prediction horizon N [steps]")
     Q_pose: NonNegVec6 = Field(
-        default=[1.0e6, 1.0e6, 1.0e6, 1.0e7, 1.0e7, 1.0e7],
+        default=[1.0e6, 1.0e6, 1.0e6, 1.0e8, 1.0e8, 1.0e8],
         description="weight on the pose error [x, y, z, phi, theta, psi] at t_k+1..t_k+N "
         "(angles wrapped) [1/m^2, 1/rad^2]",
     )
@@ -103,9 +103,15 @@ class LtvMpcConfig(BaseModel):
         "tau_ff change) | repeat | feedforward",
     )
     sqp_iterations: StrictInt = Field(
-        default=1, ge=1, le=20,
-        description="linearise-and-solve passes per step (1: real-time iteration; more: "
-        "re-linearise along the new plan, SQP) [-]",
+        default=3, ge=1, le=20,
+        description="at most this many linearise-and-solve passes per step: after a pass "
+        "whose plan moved by more than sqp_tol from its nominal, roll out and linearise again "
+        "along the new plan (1: plain real-time iteration) [-]",
+    )
+    sqp_tol: float = Field(
+        default=100.0, ge=0,
+        description="a pass whose plan differs from its nominal by at most this (max over "
+        "the planned forces) is the last of the step [N, N m]",
     )
     attitude_limit: float | None = Field(
         default=None, gt=0,

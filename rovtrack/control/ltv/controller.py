@@ -130,7 +130,8 @@ class LtvMpc:
         self._ff = self.table.ff if cfg.feedforward else np.zeros((N + 2, 6))  # intervals k-1 .. k+N
         self._xref = np.zeros((N, 12))
         self._taubar = np.zeros((N, 6))
-        self._plan: Array | None = None  # the last plan tau_0..tau_{N-1}
+        self._plan_buf = np.zeros((N, 6))  # the last plan tau_0..tau_{N-1}
+        self._has_plan = False
         self.Pa: Array | None = None
         self._P_lin: tuple[Array, Array] | None = None  # (A, B) of the last DARE
         self._since = 0
@@ -182,8 +183,8 @@ class LtvMpc:
         return True
 
     def _nominal(self, tau_prev: Array) -> Array:
-        tb, ff, plan = self._taubar, self._ff, self._plan
-        if plan is None:
+        tb, ff, plan = self._taubar, self._ff, self._plan_buf
+        if not self._has_plan:
             tb[...] = ff[1:-1] if self.cfg.feedforward else tau_prev
             return tb
         tb[:-1] = plan[1:]
@@ -215,21 +216,26 @@ class LtvMpc:
             self._since += 1
         taubar = self._nominal(tau_prev)
         ff = self._ff[: N + 1]
-        status, iters, qp_time = 0, 0, 0.0
-        H = self.qp.H
+        status, iters, qp_time, passes, moved = 0, 0, 0.0, 0, 0.0
+        H, plan = self.qp.H, self._plan_buf
         for _ in range(cfg.sqp_iterations):
             X, A, B = self.model.rollout(x0, taubar, vc)
             self.qp.build(X, A, B, xr, tau_prev, taubar, ff)
             H, st, it, tq = self.qp.solve(tau_prev, taubar)
-            status, iters, qp_time = max(status, st), iters + it, qp_time + tq
-            taubar = np.cumsum(H, axis=0)
-            taubar += tau_prev
-        self._plan = taubar if taubar is not self._taubar else taubar.copy()
+            status, iters, qp_time, passes = max(status, st), iters + it, qp_time + tq, passes + 1
+            np.cumsum(H, axis=0, out=plan)
+            plan += tau_prev
+            moved = float(np.max(np.abs(plan - taubar)))
+            taubar[...] = plan
+            if moved <= cfg.sqp_tol:
+                break
+        self._has_plan = True
         h = H[0].copy()
         e_N = self.qp.e_free[-1] + (self.qp.Theta[-12:] @ H.reshape(-1))
         return Command(
             tau_prev + h,
             {"qp_status": status, "qp_iterations": iters, "qp_time": qp_time,
-             "pred_err_N": float(np.linalg.norm(e_N[:3])), "terminal_solved": float(solved)},
+             "pred_err_N": float(np.linalg.norm(e_N[:3])), "terminal_solved": float(solved),
+             "sqp_passes": float(passes), "plan_change": moved},
             h,
         )

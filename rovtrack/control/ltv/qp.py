@@ -26,7 +26,8 @@ state of the DARE) and box bounds ``h_min <= h_i <= h_max``. Optional inequality
 Solve: the unconstrained minimiser by Cholesky (``dposv``) first; if it satisfies every
 bound and row it is the QP's optimum (KKT with zero multipliers) and piqp is not called;
 otherwise piqp's dense interior-point solver (one instance, set up on the first call, then
-``update``). On failure the result is the nominal's own increments clipped to the box.
+``update``); if that fails with inequality rows, piqp on the box alone (reported as failed);
+else the nominal's own increments clipped to the box.
 """
 
 from __future__ import annotations
@@ -100,7 +101,7 @@ class LtvQp:
         if n_thr:
             self._Gin[n_att:] = np.kron(np.tril(np.ones((N, N))), T_pinv)
         self._att_rows = (12 * np.arange(N)[:, None] + np.array([3, 4])[None, :]).ravel()
-        self._solver: piqp.DenseSolver | None = None
+        self._solvers: dict[bool, piqp.DenseSolver] = {}  # with the rows (True) or the box alone
         self.H = np.zeros((N, 6))
 
     # --- condensing -------------------------------------------------------------------
@@ -190,8 +191,46 @@ class LtvQp:
             return bool((g >= self._gl).all() and (g <= self._gu).all())
         return True
 
+    def _piqp(self, rows: bool) -> tuple[int | None, int]:
+        """piqp on the current data, with the inequality rows or the box alone: ``(status,
+        iterations)``, ``status None`` if piqp raised. One instance per form, set up on its
+        first use and updated afterwards; a solution is left in ``self.H``."""
+        P, q = self._P, self._q
+        try:
+            s = self._solvers.get(rows)
+            if s is None:
+                s = piqp.DenseSolver()
+                st = s.settings
+                st.max_iter, st.eps_abs, st.eps_rel = self.cfg.max_iter, self.cfg.eps_abs, self.cfg.eps_rel
+                st.compute_timings = False
+                if rows:
+                    s.setup(P, q, None, None, self._Gin, self._gl, self._gu, self._H_lo, self._H_hi)
+                else:
+                    s.setup(P, q, None, None, None, None, None, self._H_lo, self._H_hi)
+                self._solvers[rows] = s
+            elif rows:
+                s.update(P=P, c=q, G=self._Gin, h_l=self._gl, h_u=self._gu)
+            else:
+                s.update(P=P, c=q)
+            status = s.solve()
+        except (RuntimeError, ValueError):
+            self._solvers.pop(rows, None)
+            return None, 0
+        res = s.result
+        x = np.asarray(res.x)
+        if status == piqp.PIQP_SOLVED and not np.isfinite(x).all():
+            return None, int(res.info.iter)
+        if status == piqp.PIQP_SOLVED:
+            np.clip(x, self._H_lo, self._H_hi, out=self.H.reshape(-1))
+        return int(status), int(res.info.iter)
+
     def solve(self, tau_prev: Array, taubar: Array) -> tuple[Array, int, int, float]:
-        """``(H (N, 6), status, iterations, time [s])``; ``H`` is an internal buffer."""
+        """``(H (N, 6), status, iterations, time [s])``; ``H`` is an internal buffer.
+
+        Order: the unconstrained minimiser (Cholesky) if it satisfies every bound and row;
+        else piqp with the rows; if that fails and there are rows (an attitude or thrust
+        bound the linearised prediction cannot meet), piqp on the box alone, reported as
+        failed (``qp_status`` 2) but applied; else the nominal's own increments, clipped."""
         t0 = time.perf_counter()
         P, q, H = self._P, self._q, self.H.reshape(-1)
         if self.cfg.unconstrained_first:
@@ -200,35 +239,16 @@ class LtvQp:
                 np.negative(x, out=H)
                 if self._feasible(H):
                     return self.H, QP_SOLVED, 0, time.perf_counter() - t0
-        try:
-            if self._solver is None:
-                s = piqp.DenseSolver()
-                st = s.settings
-                st.max_iter, st.eps_abs, st.eps_rel = self.cfg.max_iter, self.cfg.eps_abs, self.cfg.eps_rel
-                st.compute_timings = False
-                G = self._Gin if self.n_ineq else None
-                gl = self._gl if self.n_ineq else None
-                gu = self._gu if self.n_ineq else None
-                s.setup(P, q, None, None, G, gl, gu, self._H_lo, self._H_hi)
-                self._solver = s
-            elif self.n_ineq:
-                self._solver.update(P=P, c=q, G=self._Gin, h_l=self._gl, h_u=self._gu)
-            else:
-                self._solver.update(P=P, c=q)
-            status = self._solver.solve()
-        except (RuntimeError, ValueError):
-            self._solver = None
-            status = None
-        it = 0
-        if status is not None:
-            res = self._solver.result  # type: ignore[union-attr]
-            it = int(res.info.iter)
-            x = np.asarray(res.x)
-            if status == piqp.PIQP_SOLVED and np.isfinite(x).all():
-                np.clip(x, self._H_lo, self._H_hi, out=H)
-                return self.H, QP_SOLVED, it, time.perf_counter() - t0
-        # fallback: the nominal's own increments, clipped to the box
+        status, it = self._piqp(self.n_ineq > 0)
+        if status == piqp.PIQP_SOLVED:
+            return self.H, QP_SOLVED, it, time.perf_counter() - t0
         code = QP_MAX_ITER if status == piqp.PIQP_MAX_ITER_REACHED else QP_FAILED
+        if self.n_ineq:
+            status2, it2 = self._piqp(False)
+            it += it2
+            if status2 == piqp.PIQP_SOLVED:
+                return self.H, QP_FAILED, it, time.perf_counter() - t0
+        # fallback: the nominal's own increments, clipped to the box
         Hn = self.H
         Hn[0] = taubar[0] - tau_prev
         Hn[1:] = taubar[1:] - taubar[:-1]
