@@ -74,18 +74,22 @@ class MetricsConfig(BaseModel):
 
 class Provenance(BaseModel):
     """Where the settings come from: ``paper`` (section 4's literal settings), ``tuned``
-    (the paper's scenario with changed settings, ``changes`` says which), or ``custom``."""
+    (the paper's scenario with changed settings, ``changes`` says which), ``improved`` (the
+    paper's scenario with a controller or estimator that is not the paper's, ``changes``
+    says which), or ``custom``."""
 
     model_config = STRICT
-    label: Literal["paper", "tuned", "custom"] = Field(
-        default="custom", description="paper (literal section-4 settings) | tuned | custom"
+    label: Literal["paper", "tuned", "improved", "custom"] = Field(
+        default="custom", description="paper (literal section-4 settings) | tuned | improved | custom"
     )
-    changes: str = Field(default="", description="for tuned scenarios: what differs from the paper")
+    changes: str = Field(
+        default="", description="for tuned and improved scenarios: what differs from the paper"
+    )
 
     @model_validator(mode="after")
     def _check(self) -> Provenance:
-        if self.label == "tuned" and not self.changes.strip():
-            raise ValueError("a tuned scenario must say in 'changes' what differs from the paper")
+        if self.label in ("tuned", "improved") and not self.changes.strip():
+            raise ValueError(f"a {self.label} scenario must say in 'changes' what differs from the paper")
         return self
 
 

@@ -33,15 +33,16 @@ class NominalTail(StrEnum):
 
 
 class LtvMpcConfig(BaseModel):
-    """Increment MPC on the plant's exact discretisation, linearised along a rolled-out
-    nominal (real-time iteration), with a Riccati terminal cost and inverse-dynamics
-    feed-forward (not in the paper)."""
+    """LTV increment MPC on the plant's exact discretisation (not in the paper; docs/improved.md).
+
+    Linearised along a rolled-out nominal (real-time iteration), a Riccati terminal cost and
+    inverse-dynamics feed-forward; :mod:`rovtrack.control.ltv.controller` says why."""
 
     model_config = STRICT
     kind: Literal["ltv_mpc"] = "ltv_mpc"
     horizon: StrictInt = Field(default=10, ge=1, le=200, description="prediction horizon N [steps]")
     Q_pose: NonNegVec6 = Field(
-        default=[1.0e6, 1.0e6, 1.0e6, 1.0e8, 1.0e8, 1.0e8],
+        default=[1.0e6, 1.0e6, 1.0e6, 1.0e7, 1.0e7, 1.0e7],
         description="weight on the pose error [x, y, z, phi, theta, psi] at t_k+1..t_k+N "
         "(angles wrapped) [1/m^2, 1/rad^2]",
     )
@@ -51,7 +52,7 @@ class LtvMpcConfig(BaseModel):
         "d eta_ref/dt [1/(m/s)^2, 1/(rad/s)^2]",
     )
     R_h: PosVec6 = Field(
-        default=[1.0e-3] * 6,
+        default=[1.0e-2] * 6,
         description="weight on h_i - (tau_ff,i - tau_ff,i-1), the increment relative to the "
         "feed-forward's own increment (h_i itself without feed-forward) [1/N^2, 1/(N m)^2]",
     )
@@ -72,7 +73,7 @@ class LtvMpcConfig(BaseModel):
         "input h, at the reference at t_k+N) | stage (Q_pose, Q_vel, R_tau again)",
     )
     terminal_R_scale: float = Field(
-        default=1000.0, gt=0,
+        default=100.0, gt=0,
         description="the DARE's input weight is this times R_h: a terminal controller slower "
         "than the stage cost's, whose cost-to-go suits a loop that meets the h bounds [-]",
     )

@@ -11,8 +11,11 @@ QP solved every step) with every modelling shortcut replaced:
 * **Linearised along a rolled-out nominal (real-time iteration).** The nominal forces are
   the previous plan shifted by one step (its last force by ``nominal_tail``; at step 0 the
   feed-forward); one :meth:`ExactModel.rollout` from the estimate gives ``xbar_1..xbar_N``
-  and every ``A_i, B_i``; the QP (:mod:`.qp`) is condensed on those and solved once per step
-  (``sqp_iterations`` > 1 re-linearises along the new plan).
+  and every ``A_i, B_i``; the QP (:mod:`.qp`) is condensed on those and solved. If the new
+  plan moved by more than ``sqp_tol`` from its nominal (a transient: the 5-9 m starts under
+  saturated bounds), the step rolls out and linearises again along the new plan, up to
+  ``sqp_iterations`` passes (SQP); in steady state one pass (RTI). A single pass lets the
+  sine's start tumble the vehicle on some seeds (the Munk moments of a 2.5 m/s sway).
 * **Cost on pose and velocity** against the reference and its derivatives: ``Q_pose`` on
   ``eta - eta_ref`` (angles wrapped), ``Q_vel`` on ``nu - nu_ref``,
   ``nu_ref = J(eta_ref)^-1 d eta_ref/dt`` from the trajectory's analytic derivatives
@@ -37,21 +40,26 @@ QP solved every step) with every modelling shortcut replaced:
   the stage cost's, whose cost-to-go suits a loop that meets the h bounds (with the stage
   ``R_h`` the 5 m start of the spiral overshoots under the paper's bounds and rings for 30 s;
   docs/improved.md). Solved by structure-preserving doubling (:func:`sda_dare`, ~0.3 ms;
-  ``scipy.linalg.solve_discrete_are`` as the fallback, ~2 ms). Re-solved every ``terminal_refresh`` steps (0: once) or when that linearisation
-  moved by more than ``terminal_tol``; a failed DARE keeps the previous ``P_a`` (at step 0:
-  the stage weights).
+  ``scipy.linalg.solve_discrete_are`` as the fallback, ~2 ms). Re-solved every
+  ``terminal_refresh`` steps (0: once) or when that linearisation moved by more than
+  ``terminal_tol``; a failed DARE keeps the previous ``P_a`` (at step 0: the stage weights).
 * **Current.** ``Estimate.current`` is the body-frame ``nu_c``; the model takes the
   inertial ``v_c = R(eta_hat) nu_c[:3]``, held over the horizon (as the plant holds it).
 * **Bounds and optional constraints**: box ``h_min <= h_i <= h_max`` on every increment;
   ``attitude_limit`` (|phi|, |theta| on the predicted states) and ``thrust_max``
   (``|T_r^+ tau_i|`` per thruster) as linear rows, off by default.
 * **Solver**: :class:`.qp.LtvQp`: Cholesky of the unconstrained QP first, piqp's dense
-  solver (set up once, updated) only when a bound or row is active; on a failed solve the
-  nominal's own increments (clipped) are applied and ``qp_status`` says so.
+  solver (set up once, updated) only when a bound or row is active; when the rows make the
+  QP infeasible, the box-only QP; on a failed solve the nominal's own increments (clipped);
+  ``qp_status`` says so (2) either way.
 
 ``Command.info``: ``qp_status``, ``qp_iterations``, ``qp_time`` [s] (the log's ``qp_*``
-datasets), ``pred_err_N`` (predicted position error at ``t_k+N`` [m]), ``terminal_solved``
-(1 at a step that re-solved the DARE). ``Command.h`` is the applied increment.
+datasets: the worst status, the summed iterations and solve time of the step's passes),
+``pred_err_N`` (predicted position error at ``t_k+N`` [m]), ``terminal_solved`` (1 at a
+step that re-solved the DARE), ``sqp_passes``, ``plan_change`` (the last pass's move of the
+plan [N, N m]). ``Command.h`` is the applied increment.
+
+The reference index is ``k = round(t / dt)``: the loop calls at ``t_k = k dt``.
 """
 
 from __future__ import annotations
@@ -124,7 +132,7 @@ class LtvMpc:
         n_rows = int(round(setup.duration / setup.dt)) + N + 3
         self.table = ReferenceTable(setup.trajectory, setup.vehicle, setup.dt, setup.dynamics,
                                     n_rows, N + 2, cfg.feedforward_at)
-        self.qp = LtvQp(cfg, setup.allocation.T_pinv)
+        self.qp = LtvQp(cfg, np.asarray(setup.allocation.T_pinv, dtype=np.float64))
         self._qx = np.concatenate([arr(cfg.Q_pose), arr(cfg.Q_vel)])
         self._rt, self._rh = arr(cfg.R_tau), arr(cfg.R_h)
         self._ff = self.table.ff if cfg.feedforward else np.zeros((N + 2, 6))  # intervals k-1 .. k+N
@@ -145,8 +153,8 @@ class LtvMpc:
         cpsi, spsi = math.cos(psi), math.sin(psi)
         u, v, w = (float(c) for c in estimate.current[:3])
         vc = self._vc
-        vc[0] = cpsi * cth * u + (-spsi * cphi + cpsi * sth * sphi) * v + (spsi * sphi + cpsi * cphi * sth) * w
-        vc[1] = spsi * cth * u + (cpsi * cphi + sphi * sth * spsi) * v + (-cpsi * sphi + sth * spsi * cphi) * w
+        vc[0] = cpsi * cth * u + (cpsi * sth * sphi - spsi * cphi) * v + (spsi * sphi + cpsi * cphi * sth) * w
+        vc[1] = spsi * cth * u + (cpsi * cphi + sphi * sth * spsi) * v + (sth * spsi * cphi - cpsi * sphi) * w
         vc[2] = -sth * u + cth * sphi * v + cth * cphi * w
         return vc
 
@@ -156,7 +164,7 @@ class LtvMpc:
         due = self.Pa is None or (cfg.terminal_refresh > 0 and self._since >= cfg.terminal_refresh)
         if not due and cfg.terminal_tol is None:
             return False
-        x_end = np.concatenate([self._xref[-1, :6], self._xref[-1, 6:]])
+        x_end = self._xref[-1].copy()  # [eta_ref; nu_ref] at t_k+N
         _, A, B, _ = self.model.step(x_end, self._ff[-1], vc)
         if not due and self._P_lin is not None:
             A0, B0 = self._P_lin

@@ -161,7 +161,7 @@ class LtvQp:
         ``P_a = Lc Lc^T`` (Cholesky; a symmetric square root by ``eigh`` if ``P_a`` is only
         semi-definite)."""
         try:
-            self._LcT = np.linalg.cholesky(Pa).T.copy()
+            self._LcT = np.ascontiguousarray(np.linalg.cholesky(Pa).T, dtype=np.float64)
         except np.linalg.LinAlgError:
             lam, V = np.linalg.eigh(Pa)
             self._LcT = (V * np.sqrt(np.maximum(lam, 0.0))).T.copy()
@@ -173,6 +173,7 @@ class LtvQp:
             assert lim is not None
             self._Gin[:na] = self.Theta[self._att_rows]
             xa = (X[:, 3:5] + self.w.reshape(self.N, 12)[:, 3:5]).reshape(-1)
+            xa = (xa + _PI) % _2PI - _PI  # the bound is on the wrapped roll and pitch
             np.subtract(-lim, xa, out=self._gl[:na])
             np.subtract(lim, xa, out=self._gu[:na])
         if self._n_thr:

@@ -1,0 +1,37 @@
+# IMPROVED (not the paper's controller): the paper's sine (eq 79) with the random current, no measurement noise,
+# tracked by controller.kind ltv_mpc (rovtrack/control/ltv/, docs/improved.md). Extends the literal scenario
+# ../sine_random_clean.yaml: plant, vehicle, current, noise, reference and initial state are literal.
+# Bounds: the sine is infeasible under the paper's h bounds (PAPER_NOTES 20: the sway force must change by up to
+# 1,036-1,169 N per step against 300 N); h_max is 5x the paper's on every axis, as in configs/tuned (with the
+# paper's X, Z, K, M bounds some random-current seeds tumble during the 8.7 m start). attitude_limit 0.3 rad: a
+# hard bound on the predicted roll and pitch, a safety net for that start (inactive once tracking).
+# Estimator: the tuned ESKF of ../tuned/sine_random_clean.yaml (a placeholder, to be replaced by the ekf
+# estimator; with this controller it loses the attitude, docs/improved.md). The controller alone, with the true
+# state: oracle/sine_random_clean.yaml.
+extends: ../sine_random_clean.yaml
+name: improved_sine_random_clean
+description: "improved (ltv_mpc + tuned ESKF), sine, random current, without measurement noise"
+provenance:
+  label: improved
+  changes: >-
+    controller.kind mpc -> ltv_mpc (exact RK4 prediction, RTI linearisation, pose and velocity cost, Riccati
+    terminal cost, feed-forward), h_max [300,300,300,150,150,150] -> [1500,1500,1500,750,750,750] (the sine is
+    infeasible under the paper's bounds, PAPER_NOTES 20), attitude_limit 0.3 rad; estimator: the tuned ESKF of
+    configs/tuned (theta0 1e-6 -> 1, q_k 1e-3 -> [1e-4,1e-4,1e-4,0,0,0], Q2 9e-4 -> 1e-5, linearisation
+    jacobian), to be replaced by ekf.
+controller:
+  kind: ltv_mpc
+  horizon: 10                                            # [steps], 5 s
+  Q_pose: [1.0e+6, 1.0e+6, 1.0e+6, 1.0e+7, 1.0e+7, 1.0e+7]  # [1/m^2, 1/rad^2]
+  Q_vel: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+5, 1.0e+5, 1.0e+5]   # [1/(m/s)^2, 1/(rad/s)^2]
+  R_h: [1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2]     # [1/N^2, 1/(N m)^2], on h - (tau_ff increment)
+  terminal: riccati
+  terminal_R_scale: 100                                  # the DARE's input weight: 100 R_h = 1
+  h_max: [1500, 1500, 1500, 750, 750, 750]               # 5x the paper's [300, 300, 300, 150, 150, 150]
+  attitude_limit: 0.3                                    # [rad], |phi|, |theta| on the predictions
+estimator:
+  kind: eskf
+  theta0: 1.0                                             # paper: 1e-6 (tuned)
+  q_k: [1.0e-4, 1.0e-4, 1.0e-4, 0.0, 0.0, 0.0]            # paper: 1e-3 (tuned)
+  Q2: 1.0e-5                                              # paper: 9e-4 (tuned)
+  linearisation: jacobian                                 # paper: coefficient (tuned)
