@@ -420,3 +420,15 @@ def test_config_defaults_and_checks() -> None:
     np.testing.assert_array_equal(cfg.bounds()[1], PAPER_H)
     with pytest.raises(ValueError):
         LtvMpcConfig(h_min=[0.0] * 6, h_max=[0.0] * 6)
+
+
+def test_infeasible_attitude_rows_are_dropped_for_the_box_qp() -> None:
+    """A limit the linearised prediction cannot meet (the estimate starts at 0.004 rad of roll
+    with a roll rate; limit 1e-4 rad): the step solves the box-only QP and says so."""
+    c, spy, tau_prev, cmd = _off_reference_step(["controller.attitude_limit=1e-4",
+                                                 "controller.h_max=[40,40,40,5,5,5]"])
+    assert cmd.info["rows_dropped"] >= 1 and cmd.info["qp_status"] == 0
+    M, r = _stacked(c, spy.calls[-1], tau_prev)
+    hi = np.tile([40.0, 40, 40, 5, 5, 5], c.cfg.horizon)
+    H = lsq_linear(M, -r, bounds=(-hi, hi), method="bvls", tol=1e-14).x.reshape(-1, 6)
+    np.testing.assert_allclose(c.qp.H, H, rtol=0, atol=1e-5 * hi.max())

@@ -117,7 +117,8 @@ class LtvMpcConfig(BaseModel):
     attitude_limit: float | None = Field(
         default=None, gt=0,
         description="hard bound |phi|, |theta| <= limit on the predicted states t_k+1..t_k+N "
-        "(linear rows on the linearised prediction) [rad]; null: none",
+        "(linear rows on the linearised prediction; dropped at a pass where they make the QP "
+        "infeasible, controller_info/rows_dropped) [rad]; null: none",
     )
     thrust_max: float | None = Field(
         default=None, gt=0,

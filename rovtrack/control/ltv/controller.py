@@ -50,11 +50,15 @@ QP solved every step) with every modelling shortcut replaced:
   (``|T_r^+ tau_i|`` per thruster) as linear rows, off by default.
 * **Solver**: :class:`.qp.LtvQp`: Cholesky of the unconstrained QP first, piqp's dense
   solver (set up once, updated) only when a bound or row is active; when the rows make the
-  QP infeasible, the box-only QP; on a failed solve the nominal's own increments (clipped);
-  ``qp_status`` says so (2) either way.
+  QP infeasible, the box-only QP (``rows_dropped``: at the sine's start the linearised
+  prediction of the first pass can show the vehicle tumbling, which no increment within the
+  box corrects); on a failed solve the nominal's own increments, clipped (``qp_status`` 2).
 
 ``Command.info``: ``qp_status``, ``qp_iterations``, ``qp_time`` [s] (the log's ``qp_*``
-datasets: the worst status, the summed iterations and solve time of the step's passes),
+datasets: the status of the applied (last) pass, the summed iterations and solve time of
+the step's passes; ``failed_passes`` counts the passes whose QP was not solved,
+``rows_dropped`` those solved without their attitude/thrust rows because the rows made the
+QP infeasible),
 ``pred_err_N`` (predicted position error at ``t_k+N`` [m]), ``terminal_solved`` (1 at a
 step that re-solved the DARE), ``sqp_passes``, ``plan_change`` (the last pass's move of the
 plan [N, N m]). ``Command.h`` is the applied increment.
@@ -224,13 +228,14 @@ class LtvMpc:
             self._since += 1
         taubar = self._nominal(tau_prev)
         ff = self._ff[: N + 1]
-        status, iters, qp_time, passes, moved = 0, 0, 0.0, 0, 0.0
+        status, iters, qp_time, passes, moved, failed, dropped = 0, 0, 0.0, 0, 0.0, 0, 0
         H, plan = self.qp.H, self._plan_buf
         for _ in range(cfg.sqp_iterations):
             X, A, B = self.model.rollout(x0, taubar, vc)
             self.qp.build(X, A, B, xr, tau_prev, taubar, ff)
-            H, st, it, tq = self.qp.solve(tau_prev, taubar)
-            status, iters, qp_time, passes = max(status, st), iters + it, qp_time + tq, passes + 1
+            H, status, it, tq = self.qp.solve(tau_prev, taubar)
+            iters, qp_time, passes, failed = iters + it, qp_time + tq, passes + 1, failed + (status != 0)
+            dropped += self.qp.rows_dropped
             np.cumsum(H, axis=0, out=plan)
             plan += tau_prev
             moved = float(np.max(np.abs(plan - taubar)))
@@ -244,6 +249,7 @@ class LtvMpc:
             tau_prev + h,
             {"qp_status": status, "qp_iterations": iters, "qp_time": qp_time,
              "pred_err_N": float(np.linalg.norm(e_N[:3])), "terminal_solved": float(solved),
-             "sqp_passes": float(passes), "plan_change": moved},
+             "sqp_passes": float(passes), "plan_change": moved, "failed_passes": float(failed),
+             "rows_dropped": float(dropped)},
             h,
         )

@@ -26,8 +26,11 @@ state of the DARE) and box bounds ``h_min <= h_i <= h_max``. Optional inequality
 Solve: the unconstrained minimiser by Cholesky (``dposv``) first; if it satisfies every
 bound and row it is the QP's optimum (KKT with zero multipliers) and piqp is not called;
 otherwise piqp's dense interior-point solver (one instance, set up on the first call, then
-``update``); if that fails with inequality rows, piqp on the box alone (reported as failed);
-else the nominal's own increments clipped to the box.
+``update``); if the rows make it infeasible (a transient whose linearised prediction cannot
+meet an attitude or thrust bound), piqp on the box alone (``rows_dropped``); else the
+nominal's own increments clipped to the box (``qp_status`` 2). Soft rows (a slack per row
+with a quadratic penalty) were tried instead of dropping: on the sine's start they act on
+linearised predictions of a tumbling vehicle and make it tumble (docs/improved.md).
 """
 
 from __future__ import annotations
@@ -103,6 +106,7 @@ class LtvQp:
         self._att_rows = (12 * np.arange(N)[:, None] + np.array([3, 4])[None, :]).ravel()
         self._solvers: dict[bool, piqp.DenseSolver] = {}  # with the rows (True) or the box alone
         self.H = np.zeros((N, 6))
+        self.rows_dropped = False  # the last solve dropped the inequality rows (infeasible)
 
     # --- condensing -------------------------------------------------------------------
     def build(
@@ -196,7 +200,8 @@ class LtvQp:
         """piqp on the current data, with the inequality rows or the box alone: ``(status,
         iterations)``, ``status None`` if piqp raised. One instance per form, set up on its
         first use and updated afterwards; a solution is left in ``self.H``."""
-        P, q = self._P, self._q
+        P, q, G, gl, gu = self._P, self._q, self._Gin, self._gl, self._gu
+        lo, hi = self._H_lo, self._H_hi
         try:
             s = self._solvers.get(rows)
             if s is None:
@@ -205,12 +210,12 @@ class LtvQp:
                 st.max_iter, st.eps_abs, st.eps_rel = self.cfg.max_iter, self.cfg.eps_abs, self.cfg.eps_rel
                 st.compute_timings = False
                 if rows:
-                    s.setup(P, q, None, None, self._Gin, self._gl, self._gu, self._H_lo, self._H_hi)
+                    s.setup(P, q, None, None, G, gl, gu, lo, hi)
                 else:
-                    s.setup(P, q, None, None, None, None, None, self._H_lo, self._H_hi)
+                    s.setup(P, q, None, None, None, None, None, lo, hi)
                 self._solvers[rows] = s
             elif rows:
-                s.update(P=P, c=q, G=self._Gin, h_l=self._gl, h_u=self._gu)
+                s.update(P=P, c=q, G=G, h_l=gl, h_u=gu)
             else:
                 s.update(P=P, c=q)
             status = s.solve()
@@ -230,9 +235,10 @@ class LtvQp:
 
         Order: the unconstrained minimiser (Cholesky) if it satisfies every bound and row;
         else piqp with the rows; if that fails and there are rows (an attitude or thrust
-        bound the linearised prediction cannot meet), piqp on the box alone, reported as
-        failed (``qp_status`` 2) but applied; else the nominal's own increments, clipped."""
+        bound the linearised prediction cannot meet), piqp on the box alone: solved, with
+        ``rows_dropped`` set; else the nominal's own increments, clipped (failed)."""
         t0 = time.perf_counter()
+        self.rows_dropped = False
         P, q, H = self._P, self._q, self.H.reshape(-1)
         if self.cfg.unconstrained_first:
             _, x, info = dposv(P, q, overwrite_a=False, overwrite_b=False)
@@ -248,7 +254,8 @@ class LtvQp:
             status2, it2 = self._piqp(False)
             it += it2
             if status2 == piqp.PIQP_SOLVED:
-                return self.H, QP_FAILED, it, time.perf_counter() - t0
+                self.rows_dropped = True
+                return self.H, QP_SOLVED, it, time.perf_counter() - t0
         # fallback: the nominal's own increments, clipped to the box
         Hn = self.H
         Hn[0] = taubar[0] - tau_prev
