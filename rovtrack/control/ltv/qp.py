@@ -103,7 +103,7 @@ class LtvQp:
         self._T_pinv = T_pinv
         if n_thr:
             self._Gin[n_att:] = np.kron(np.tril(np.ones((N, N))), T_pinv)
-        self._att_rows = (12 * np.arange(N)[:, None] + np.array([3, 4])[None, :]).ravel()
+        self._T_att = self.Theta.reshape(N, 12, n6)[:, 3:5, :]  # roll and pitch rows (a view)
         self._solvers: dict[bool, piqp.DenseSolver] = {}  # with the rows (True) or the box alone
         self.H = np.zeros((N, 6))
         self.rows_dropped = False  # the last solve dropped the inequality rows (infeasible)
@@ -175,7 +175,6 @@ class LtvQp:
         if na:
             lim = self._att
             assert lim is not None
-            self._Gin[:na] = self.Theta[self._att_rows]
             xa = (X[:, 3:5] + self.w.reshape(self.N, 12)[:, 3:5]).reshape(-1)
             xa = (xa + _PI) % _2PI - _PI  # the bound is on the wrapped roll and pitch
             np.subtract(-lim, xa, out=self._gl[:na])
@@ -191,9 +190,14 @@ class LtvQp:
     def _feasible(self, H: Array) -> bool:
         if not ((H >= self._H_lo).all() and (H <= self._H_hi).all()):
             return False
-        if self.n_ineq:
-            g = self._Gin @ H
-            return bool((g >= self._gl).all() and (g <= self._gu).all())
+        na = self._n_att
+        if na:  # the attitude rows of Theta, read through a view (copied only for piqp)
+            ga = np.matmul(self._T_att, H).reshape(-1)
+            if not ((ga >= self._gl[:na]).all() and (ga <= self._gu[:na]).all()):
+                return False
+        if self._n_thr:
+            g = self._Gin[na:] @ H
+            return bool((g >= self._gl[na:]).all() and (g <= self._gu[na:]).all())
         return True
 
     def _piqp(self, rows: bool) -> tuple[int | None, int]:
@@ -202,6 +206,8 @@ class LtvQp:
         first use and updated afterwards; a solution is left in ``self.H``."""
         P, q, G, gl, gu = self._P, self._q, self._Gin, self._gl, self._gu
         lo, hi = self._H_lo, self._H_hi
+        if rows and self._n_att:
+            G[: self._n_att] = self._T_att.reshape(self._n_att, -1)
         try:
             s = self._solvers.get(rows)
             if s is None:
