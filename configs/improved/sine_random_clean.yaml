@@ -5,20 +5,18 @@
 # 1,036-1,169 N per step against 300 N); h_max is 5x the paper's on every axis, as in configs/tuned (with the
 # paper's X, Z, K, M bounds some random-current seeds tumble during the 8.7 m start). attitude_limit 0.3 rad: a
 # hard bound on the predicted roll and pitch, a safety net for that start (inactive once tracking).
-# Estimator: the tuned ESKF of ../tuned/sine_random_clean.yaml (a placeholder, to be replaced by the ekf
-# estimator; with this controller it loses the attitude, docs/improved.md). The controller alone, with the true
-# state: oracle/sine_random_clean.yaml.
+# Estimator: ekf (rovtrack/estimation/ekf.py, docs/ekf.md: the plant's exact step, filter form, its defaults;
+# the measurement covariance is the floor R_floor since F = 0). The controller alone, with the true state:
+# oracle/sine_random_clean.yaml.
 extends: ../sine_random_clean.yaml
 name: improved_sine_random_clean
-description: "improved (ltv_mpc + tuned ESKF), sine, random current, without measurement noise"
+description: "improved (ltv_mpc + ekf), sine, random current, without measurement noise"
 provenance:
   label: improved
   changes: >-
     controller.kind mpc -> ltv_mpc (exact RK4 prediction, RTI linearisation, pose and velocity cost, Riccati
     terminal cost, feed-forward), h_max [300,300,300,150,150,150] -> [1500,1500,1500,750,750,750] (the sine is
-    infeasible under the paper's bounds, PAPER_NOTES 20), attitude_limit 0.3 rad; estimator: the tuned ESKF of
-    configs/tuned (theta0 1e-6 -> 1, q_k 1e-3 -> [1e-4,1e-4,1e-4,0,0,0], Q2 9e-4 -> 1e-5, linearisation
-    jacobian), to be replaced by ekf.
+    infeasible under the paper's bounds, PAPER_NOTES 20), attitude_limit 0.3 rad; estimator eskf -> ekf (the plant's exact step, filter form, default settings).
 controller:
   kind: ltv_mpc
   horizon: 10                                            # [steps], 5 s
@@ -30,8 +28,4 @@ controller:
   h_max: [1500, 1500, 1500, 750, 750, 750]               # 5x the paper's [300, 300, 300, 150, 150, 150]
   attitude_limit: 0.3                                    # [rad], |phi|, |theta| on the predictions
 estimator:
-  kind: eskf
-  theta0: 1.0                                             # paper: 1e-6 (tuned)
-  q_k: [1.0e-4, 1.0e-4, 1.0e-4, 0.0, 0.0, 0.0]            # paper: 1e-3 (tuned)
-  Q2: 1.0e-5                                              # paper: 9e-4 (tuned)
-  linearisation: jacobian                                 # paper: coefficient (tuned)
+  kind: ekf                                               # the plant's exact step, filter form (docs/ekf.md); defaults

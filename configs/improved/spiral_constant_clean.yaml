@@ -3,18 +3,17 @@
 # plant's exact RK4 discretisation, linearised along a rolled-out nominal, pose + velocity cost, Riccati terminal
 # cost, inverse-dynamics feed-forward. Extends the literal scenario ../spiral_constant_clean.yaml: plant, vehicle,
 # current, noise, reference, initial state and the h bounds (the paper's) are literal.
-# Estimator: the tuned ESKF of ../tuned/spiral_constant_clean.yaml (a placeholder: it will be replaced by the ekf
-# estimator; its Euler model biases the velocity estimate by ~dt/2 x acceleration, which limits this file to
-# millimetres). The controller alone, with the true state: oracle/spiral_constant_clean.yaml.
+# Estimator: ekf (rovtrack/estimation/ekf.py, docs/ekf.md: the plant's exact step, filter form, its defaults;
+# the measurement covariance is the floor R_floor since F = 0). The controller alone, with the true state:
+# oracle/spiral_constant_clean.yaml.
 extends: ../spiral_constant_clean.yaml
 name: improved_spiral_constant_clean
-description: "improved (ltv_mpc + tuned ESKF), spiral, constant current, without measurement noise"
+description: "improved (ltv_mpc + ekf), spiral, constant current, without measurement noise"
 provenance:
   label: improved
   changes: >-
     controller.kind mpc -> ltv_mpc (exact RK4 prediction, RTI linearisation, pose and velocity cost, Riccati
-    terminal cost, feed-forward, attitude_limit 0.3 rad; the paper's h bounds [300,300,300,150,150,150]); estimator: the tuned ESKF
-    of configs/tuned (theta0 1e-6 -> 1, q_k 1e-3 -> 1e-6, Q2 9e-4 -> 1e-5), to be replaced by ekf.
+    terminal cost, feed-forward, attitude_limit 0.3 rad; the paper's h bounds [300,300,300,150,150,150]); estimator eskf -> ekf (the plant's exact step, filter form, default settings).
 controller:
   kind: ltv_mpc
   horizon: 10                                            # [steps], 5 s
@@ -26,7 +25,4 @@ controller:
   h_max: [300, 300, 300, 150, 150, 150]                  # the paper's (eq 51)
   attitude_limit: 0.3                                    # [rad], |phi|, |theta| on the predictions
 estimator:
-  kind: eskf
-  theta0: 1.0                     # paper: 1e-6 (tuned)
-  q_k: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6]   # paper: 1e-3 (tuned)
-  Q2: 1.0e-5                      # paper: 9e-4 (tuned)
+  kind: ekf                                               # the plant's exact step, filter form (docs/ekf.md); defaults
