@@ -394,7 +394,7 @@ def test_cli_run_fills_the_qp_datasets(tmp_path: Path) -> None:
 
 def test_improved_scenarios_are_honest() -> None:
     files = sorted(IMPROVED.glob("*.yaml")) + sorted((IMPROVED / "oracle").glob("*.yaml"))
-    assert len(files) == 12
+    assert len(files) == 18  # 6 clean, 6 noisy, 6 oracle (clean)
     for f in files:
         s = load_scenario(f)
         literal = load_scenario(ROOT / "configs" / f.name)
@@ -405,11 +405,10 @@ def test_improved_scenarios_are_honest() -> None:
             assert getattr(s, sec) == getattr(literal, sec), (f, sec)
         h = np.array(s.controller.h_max)
         assert np.all(h <= 5 * PAPER_H + 1e-9)
-        if f.name.startswith("spiral"):
+        if f.name.startswith("spiral") and f.name.endswith("_clean.yaml"):
             np.testing.assert_array_equal(h, PAPER_H)  # the paper's bounds suffice there
-        if s.estimator.kind == "eskf":  # the tuned ESKF of configs/tuned
-            tuned = load_scenario(ROOT / "configs" / "tuned" / f.name)
-            assert s.estimator == tuned.estimator, f
+        if f.parent.name != "oracle":
+            assert s.estimator.kind == "ekf", f  # honest: no oracle
     with pytest.raises(ConfigError, match="changes"):
         load_scenario(files[0], ["provenance.changes="])
 
