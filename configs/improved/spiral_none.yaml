@@ -3,13 +3,19 @@
 # from the ekf estimator (docs/ekf.md). Extends the literal noisy scenario ../spiral_none.yaml: plant, vehicle, current,
 # noise, reference and initial state are literal. Honest: no oracle, the realised noise is not in the cost
 # (mpc.noise_in_cost is the paper MPC's and unused by ltv_mpc).
+# Changes from the clean files' controller, tuned on seeds 0-19 of the random-current spiral (docs/improved.md):
+# the paper's bounds let a seed with a 0.67 m/s current lose the attitude (pitch error 1.4 rad); 5x bounds and
+# a 10x heavier angular-rate weight damp the attitude, which the EKF sees only through 0.2-0.4 rad noisy angles.
 extends: ../spiral_none.yaml
 name: improved_spiral_none
 description: "improved (ltv_mpc + ekf), spiral, none current, with measurement noise"
 provenance:
   label: improved
   changes: >-
-    controller.kind mpc -> ltv_mpc; estimator eskf -> ekf. TODO
+    controller.kind mpc -> ltv_mpc (exact RK4 prediction, RTI linearisation, pose and velocity cost, Riccati
+    terminal cost, feed-forward), h_max [300,300,300,150,150,150] -> [1500,1500,1500,750,750,750] (5x the
+    paper's), angular-rate weight 1e6 (clean files 1e5), no attitude_limit (clean files 0.3 rad); estimator
+    eskf -> ekf (defaults, R = diag(F^2) from noise.F); mpc.noise_in_cost (the paper MPC's oracle term) unused.
 controller:
   kind: ltv_mpc
   horizon: 10                                            # [steps], 5 s
