@@ -14,12 +14,12 @@ provenance:
   changes: >-
     controller.kind mpc -> ltv_mpc (exact RK4 prediction, RTI linearisation, pose and velocity cost, Riccati
     terminal cost, feed-forward), h_max [300,300,300,150,150,150] -> [1500,1500,1500,750,750,750] (5x the
-    paper's), angular-rate weight 1e6 (clean files 1e5), no attitude_limit (clean files 0.3 rad); estimator
+    paper's), roll and pitch weight 1e6 (clean files 1e7), angular-rate weight 1e6 (clean files 1e5), no attitude_limit (clean files 0.3 rad); estimator
     eskf -> ekf (defaults, R = diag(F^2) from noise.F); mpc.noise_in_cost (the paper MPC's oracle term) unused.
 controller:
   kind: ltv_mpc
   horizon: 10                                            # [steps], 5 s
-  Q_pose: [1.0e+6, 1.0e+6, 1.0e+6, 1.0e+7, 1.0e+7, 1.0e+7]  # [1/m^2, 1/rad^2]
+  Q_pose: [1.0e+6, 1.0e+6, 1.0e+6, 1.0e+6, 1.0e+6, 1.0e+7]  # [1/m^2, 1/rad^2]; clean files: 1e7 on roll and pitch
   Q_vel: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+6, 1.0e+6, 1.0e+6]   # [1/(m/s)^2, 1/(rad/s)^2]; clean files: 1e5 on the rates
   R_h: [1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2]     # [1/N^2, 1/(N m)^2], on h - (tau_ff increment)
   terminal: riccati
