@@ -88,19 +88,28 @@ def run_cmd(
     seeds: Annotated[
         str | None,
         typer.Option(help="Monte Carlo: run these seeds (A:B = A..B-1, or a,b,c) in parallel; "
-                     "writes one metrics row per seed and summary.csv (mean, std, 95 % CI) "
+                     "writes one metrics row per seed and summary.csv (diverged and "
+                     "attitude-lost seeds counted apart; of the rest: mean with bootstrap "
+                     "95 % CI, median, IQR, worst seed) "
                      "(default folder: results/<config stem>_seeds/)"),
     ] = None,
     workers: Annotated[
         int | None, typer.Option(min=1, help="worker processes for --seeds (default: usable CPUs)")
     ] = None,
+    keep_logs: Annotated[
+        bool, typer.Option(help="with --seeds: also write every seed's log, OUT/runs/<point>/log.h5")
+    ] = False,
 ) -> None:
     """Run one scenario: writes log.h5 and metrics.csv, prints a summary."""
     from rovtrack.experiment.runner import run_to_dir
 
     if seeds is not None:
-        _monte_carlo(config, seeds, set_ or [], out, workers, quiet)
+        _monte_carlo(config, seeds, set_ or [], out, workers, quiet, keep_logs)
         return
+    if keep_logs:
+        err_console.print("[red]error:[/red] --keep-logs needs --seeds (a single run always "
+                          "writes its log.h5)", highlight=False)
+        raise typer.Exit(code=2)
     try:
         scenario = load_scenario(config, set_ or [])
     except ConfigError as exc:
@@ -166,7 +175,8 @@ def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> N
 
 
 def _monte_carlo(
-    config: Path, seeds: str, set_: list[str], out: Path | None, workers: int | None, quiet: bool
+    config: Path, seeds: str, set_: list[str], out: Path | None, workers: int | None, quiet: bool,
+    keep_logs: bool,
 ) -> None:
     from rovtrack.experiment.sweep.engine import run_sweep
     from rovtrack.experiment.sweep.spec import monte_carlo_plan, parse_seeds
@@ -177,9 +187,10 @@ def _monte_carlo(
         raise _fail_config(exc) from None
     # beside, not inside, the single run's folder: its metrics.csv has one row per seed
     out_dir = _check_out_dir(out if out is not None else Path("results") / f"{config.stem}_seeds")
-    result = run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
+    result = run_sweep(plan, out_dir, workers=workers, keep_logs=keep_logs,
+                       console=None if quiet else err_console)
     if not quiet:
-        _sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max", "diverged"))
+        _sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max"))
     raise typer.Exit(code=1 if result.n_error else 0)
 
 
@@ -233,26 +244,90 @@ def sweep_cmd(
 
 
 def _sweep_summary(result: object, names: tuple[str, ...]) -> None:
+    import pandas as pd
+
     from rovtrack.experiment.sweep.engine import SweepResult
+    from rovtrack.experiment.sweep.tables import BOOTSTRAP_METHOD, MAIN_METRIC, N_RESAMPLES
 
     assert isinstance(result, SweepResult)
     s = result.summary
-    s = s[s["metric"].isin(names)]
     groups = [c for c in s.columns[: list(s.columns).index("metric")]]
+    s = s[s["metric"].isin(names)]
     if len(s) <= 40:
-        t = Table(title="summary over seeds (95 % CI of the mean, t-distribution)")
-        for c in [*groups, "metric", "n", "mean", "std", "95 % CI"]:
+        t = Table(title="over the seeds that neither diverged nor lost their attitude (mean: "
+                        f"95 % bootstrap CI, {BOOTSTRAP_METHOD}, {N_RESAMPLES} resamples)")
+        for c in [*groups, "metric", "n", "mean", "95 % CI", "median", "IQR", "worst (seed)"]:
             t.add_column(c, justify="right")
         for _, r in s.iterrows():
-            ci = f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]"
+            worst = "" if pd.isna(r["worst_seed"]) else f"{r['worst']:.4g} ({r['worst_seed']})"
             t.add_row(*[str(r[g]) for g in groups], str(r["metric"]), str(r["n"]),
-                      f"{r['mean']:.4g}", f"{r['std']:.4g}", ci)
+                      f"{r['mean']:.4g}", f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]",
+                      f"{r['median']:.4g}", f"[{r['q25']:.4g}, {r['q75']:.4g}]", worst)
         console.print(t)
+    _left_out(s.drop_duplicates(subset=groups) if groups else s.head(1), groups)
     console.print(
         f"{result.n_points} points: {result.computed} computed, {result.skipped} already done; "
-        f"{result.n_ok} ok, {result.n_diverged} diverged, {result.n_error} raised"
+        f"{result.n_ok} ok ({result.n_attitude_lost} of them lost their attitude), "
+        f"{result.n_diverged} diverged, {result.n_error} raised"
     )
+    if (result.out_dir / "runs").is_dir():
+        _log_hints(result, groups, MAIN_METRIC)
     console.print("wrote " + ", ".join(str(p) for p in result.files.values()))
+
+
+def _left_out(per_point: object, groups: list[str], limit: int = 20) -> None:
+    """Per grid point (one summary row each), the seeds left out of the statistics."""
+    import json
+
+    import pandas as pd
+
+    assert isinstance(per_point, pd.DataFrame)
+    lines = []
+    for _, r in per_point.iterrows():
+        parts = [f"{r[what]} {label} (seed{'s' if r[what] > 1 else ''} "
+                 f"{', '.join(str(v) for v in json.loads(r[f'{what}_seeds']))})"
+                 for what, label in (("diverged", "diverged"), ("attitude_lost", "lost attitude"))
+                 if r[what]]
+        if parts:
+            where = ", ".join(f"{g}={r[g]}" for g in groups)
+            lines.append((f"{where}: " if where else "") + "; ".join(parts))
+    if len(lines) == 1:
+        console.print(f"left out of the statistics: {lines[0]}", highlight=False, markup=False)
+    elif lines:
+        console.print("left out of the statistics:")
+        for line in lines[:limit]:
+            console.print(f"  {line}", highlight=False, markup=False)
+        if len(lines) > limit:
+            console.print(f"  ... and {len(lines) - limit} more grid points (summary.csv)")
+
+
+def _log_hints(result: object, groups: list[str], metric: str, limit: int = 10) -> None:
+    """With --keep-logs: how to plot the seeds left out and the worst seed of ``metric``."""
+    import pandas as pd
+
+    from rovtrack.experiment.sweep.engine import SweepResult
+    from rovtrack.experiment.sweep.tables import failure
+
+    assert isinstance(result, SweepResult)
+    table = result.table
+    parts = table.groupby(groups, sort=False, dropna=False) if groups else [((), table)]
+    hints = []
+    for _, df in parts:
+        why = failure(df)
+        kept = pd.to_numeric(df.loc[why == "", metric], errors="coerce").dropna()
+        worst = {kept.idxmax(): f"worst {metric}"} if len(kept) else {}
+        for i, label in {**why[why.isin(["diverged", "attitude lost"])].to_dict(), **worst}.items():
+            log = result.out_dir / "runs" / str(df.at[i, "point"]) / "log.h5"
+            if log.is_file():
+                where = "".join(f", {g}={df.at[i, g]!s}" for g in groups)
+                hints.append(f"  seed {df.at[i, 'seed']!s}{where} ({label}): "
+                             f"rovtrack plot {log.parent}")
+    if hints:
+        console.print("logs:")
+        for h in hints[:limit]:
+            console.print(h, highlight=False, markup=False)
+        if len(hints) > limit:
+            console.print(f"  ... and {len(hints) - limit} more")
 
 
 @app.command("reproduce")

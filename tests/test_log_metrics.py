@@ -76,6 +76,7 @@ def test_metrics_whole_run_by_hand() -> None:
     assert m["qp_failures"] == 2
     assert m["qp_iter_mean"] == pytest.approx(112 / 4)
     assert m["diverged"] == 0 and math.isnan(m["diverged_time"])
+    assert m["attitude_lost"] == 0  # largest attitude error 0.5 rad
     assert m["n_steps"] == 4 and m["n_steps_planned"] == 4
     assert m["step_time_median"] == pytest.approx(2.5e-3)
     assert m["step_time_p95"] == pytest.approx(1e-3 + 0.95 * 3 * 1e-3)  # linear interpolation
@@ -93,6 +94,21 @@ def test_metrics_window_t_start() -> None:
     # the whole-run columns ignore the window
     assert m["err_mean_all"] == pytest.approx(21.0 / 5)
     assert m["t_start"] == 1.0
+
+
+def test_metrics_attitude_lost() -> None:
+    """1 when the wrapped attitude error norm exceeds 1 rad at a state of the window."""
+    assert metrics.ATTITUDE_LOST_RAD == 1.0
+    log = _synthetic()
+    log.x[1, 3:6] = [0.6, -0.8, 0.0]  # |error| = 1.0 at t = 0.5: not beyond 1 rad
+    assert metrics.compute(log, 0.0)["attitude_lost"] == 0
+    log.x[1, 3:6] = [0.6, -0.8, 0.1]  # |error| = 1.005
+    assert metrics.compute(log, 0.0)["attitude_lost"] == 1
+    assert metrics.compute(log, 1.0)["attitude_lost"] == 0  # before the window
+    log.x[1, 5] = 2 * np.pi + 0.1  # the same error, a full turn of yaw added: still 1.005
+    assert metrics.compute(log, 0.0)["attitude_lost"] == 1
+    log.x[1, 3:6] = [0.0, 0.0, 2 * np.pi - 0.2]  # yaw 2 pi - 0.2: an error of 0.2 rad, wrapped
+    assert metrics.compute(log, 0.0)["attitude_lost"] == 0
 
 
 def test_metrics_rms_axis_mean_below_rms_norm() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +16,11 @@ from typer.testing import CliRunner
 
 from rovtrack.cli import app
 from rovtrack.config import ConfigError, load_scenario
-from rovtrack.experiment import resume
+from rovtrack.experiment import executors, resume
 from rovtrack.experiment.executors import ExecutorKind
-from rovtrack.experiment.sweep import engine, spec, tables
+from rovtrack.experiment.sweep import engine, spec, tables, worker
 from rovtrack.sim import metrics
+from rovtrack.sim.log import read_h5
 from rovtrack.sim.loop import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,14 +90,100 @@ def test_parse_seeds_rejects(text):
         spec.parse_seeds(text)
 
 
-def test_ci95_against_scipy():
-    x = np.array([1.0, 2.5, 2.0, 4.0, np.nan])
-    n, mean, std, lo, hi = tables.ci95(x)
-    f = x[np.isfinite(x)]
-    assert n == 4 and mean == pytest.approx(f.mean()) and std == pytest.approx(f.std(ddof=1))
-    ref = stats.t.interval(0.95, 3, loc=f.mean(), scale=stats.sem(f))
-    assert (lo, hi) == pytest.approx(ref)
-    assert math.isnan(tables.ci95([3.0])[2])
+def _scipy_ci(x):
+    """The reference: scipy's bootstrap of the mean with the documented settings."""
+    r = stats.bootstrap((np.asarray(x, dtype=float),), np.mean, n_resamples=tables.N_RESAMPLES,
+                        confidence_level=0.95, method=tables.BOOTSTRAP_METHOD,
+                        rng=np.random.default_rng(tables.BOOTSTRAP_SEED))
+    return r.confidence_interval.low, r.confidence_interval.high
+
+
+def test_bootstrap_ci_equals_scipy():
+    x = np.random.default_rng(7).lognormal(size=25)
+    y = np.random.default_rng(8).normal(3.0, 1.0, size=25)
+    lo, hi = tables.mean_ci(np.vstack([x, y]))
+    # each row is the interval scipy gives for that sample alone, with the same seed
+    assert (lo[0], hi[0]) == pytest.approx(_scipy_ci(x), rel=1e-12)
+    assert (lo[1], hi[1]) == pytest.approx(_scipy_ci(y), rel=1e-12)
+    assert lo[0] < x.mean() < hi[0] and tables.CONFIDENCE == 0.95
+    # the same input gives the same interval, call after call (to the last bit)
+    one = tables.mean_ci(x[None, :])
+    assert np.array_equal(one, tables.mean_ci(x[None, :]))
+    assert (one[0][0], one[1][0]) == pytest.approx((lo[0], hi[0]), rel=1e-14)
+
+
+def test_bootstrap_ci_stays_in_the_metric_range():
+    # the reported case: a non-negative error with one large outlier; the t-interval of these
+    # values (mean -+ t std / sqrt(n)) goes below 0, the bootstrap one cannot
+    x = np.r_[np.full(39, 0.2) + 0.01 * np.arange(39) % 0.05, 90.0]
+    t_lo = x.mean() - stats.t.ppf(0.975, x.size - 1) * stats.sem(x)
+    assert t_lo < 0
+    lo, hi = tables.mean_ci(x[None, :])
+    assert x.min() <= lo[0] <= hi[0] <= x.max()
+
+
+@pytest.mark.parametrize(
+    ("x", "expected"),
+    [([], (math.nan, math.nan)), ([0.3], (math.nan, math.nan)), ([0.1] * 7, (0.1, 0.1)),
+     ([0.0, 0.0], (0.0, 0.0))],
+)
+def test_bootstrap_ci_degenerate_samples(x, expected):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning, no exception
+        lo, hi = tables.mean_ci(np.asarray(x, dtype=float).reshape(1, -1))
+    np.testing.assert_array_equal([lo[0], hi[0]], expected)
+
+
+def _hand_table() -> pd.DataFrame:
+    """A metrics table built by hand: four grid points of mpc.horizon, runs by seed."""
+    rows = [  # (horizon, seed, status, err_mean, attitude_lost)
+        (5, 0, "ok", 0.10, 0), (5, 1, "ok", 0.30, 0), (5, 2, "diverged", 26.0, 1),
+        (5, 3, "ok", 0.20, 0), (5, 4, "ok", 86.0, 1), (5, 5, "error", math.nan, math.nan),
+        (5, 6, "ok", 0.25, 0),
+        (10, 0, "ok", 0.5, 0), (10, 1, "ok", 0.5, 0), (10, 2, "ok", 0.5, 0),
+        (20, 0, "diverged", 3.0, 0), (20, 1, "ok", 0.7, 0),
+        (30, 0, "diverged", 3.0, 0), (30, 1, "ok", 9.0, 1),
+    ]
+    out = []
+    for h, seed, status, err, lost in rows:
+        row = {c: math.nan for c in metrics.COLUMNS}
+        row |= {"mpc.horizon": h, "seed": seed, "point": f"k{h}_{seed}", "status": status,
+                "error": "", "err_mean": err, "attitude_lost": lost,
+                "diverged": int(status == "diverged")}
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def test_summary_counts_failures_apart_and_describes_the_rest():
+    s = tables.summarise(_hand_table(), ["mpc.horizon", "seed"])
+    assert list(s.columns) == ["mpc.horizon", *tables.SUMMARY_COLUMNS]
+    assert not s["metric"].isin(["diverged", "diverged_time", "attitude_lost"]).any()
+    e = s[s["metric"] == "err_mean"].set_index("mpc.horizon")
+    # horizon 5: seed 2 diverged, seed 4 lost its attitude, seed 5 raised; 0, 1, 3, 6 kept
+    r = e.loc[5]
+    assert (r["runs"], r["diverged"], r["attitude_lost"], r["errors"]) == (7, 1, 1, 1)
+    assert json.loads(r["diverged_seeds"]) == [2] and json.loads(r["attitude_lost_seeds"]) == [4]
+    kept = np.array([0.10, 0.30, 0.20, 0.25])
+    assert r["n"] == 4
+    assert r["mean"] == pytest.approx(kept.mean()) and r["std"] == pytest.approx(kept.std(ddof=1))
+    assert (r["ci95_low"], r["ci95_high"]) == pytest.approx(_scipy_ci(kept), rel=1e-12)
+    assert r["median"] == pytest.approx(0.225)
+    assert (r["q25"], r["q75"]) == pytest.approx(tuple(np.percentile(kept, [25, 75])))
+    assert (r["worst_seed"], r["worst"]) == (1, 0.30)
+    # horizon 10: all equal -> the CI is the point
+    r = e.loc[10]
+    assert (r["n"], r["mean"], r["ci95_low"], r["ci95_high"]) == (3, 0.5, 0.5, 0.5)
+    assert r["diverged_seeds"] == "[]" and r["worst_seed"] == 0  # first on a tie
+    # horizon 20: one run kept -> mean and worst, no spread, no CI
+    r = e.loc[20]
+    assert (r["n"], r["mean"], r["worst_seed"], r["diverged"]) == (1, 0.7, 1, 1)
+    assert math.isnan(r["std"]) and math.isnan(r["ci95_low"]) and math.isnan(r["ci95_high"])
+    # horizon 30: nothing kept -> NaN, no worst seed
+    r = e.loc[30]
+    assert r["n"] == 0 and math.isnan(r["mean"]) and pd.isna(r["worst_seed"])
+    assert json.loads(r["attitude_lost_seeds"]) == [1] and json.loads(r["diverged_seeds"]) == [0]
+    # a metric with no finite value at all: n = 0 everywhere, no exception
+    assert (s[s["metric"] == "tau_rms"]["n"] == 0).all()
 
 
 # --------------------------------------------------------------------------- validation
@@ -264,7 +352,7 @@ def test_diverged_and_raising_points_are_recorded(base, tmp_path, monkeypatch):
         raise RuntimeError("boom")
 
     monkeypatch.setattr("rovtrack.sim.loop.run", boom)
-    rec = engine.run_point(engine.PointTask("k", p.points[0].scenario))
+    rec = worker.run_point(worker.PointTask("k", p.points[0].scenario))
     assert rec.status == "error" and "RuntimeError: boom" in rec.error
     assert rec.data["metrics"] == {}
 
@@ -286,9 +374,66 @@ def test_monte_carlo_seeds_cli(tmp_path):
     for m in ("err_mean", "err_rms", "tau_rms"):
         x = table[m].to_numpy()
         s = summary.loc[m]
-        assert s["n"] == 3 and s["runs"] == 3
+        assert s["n"] == 3 and s["runs"] == 3 and s["diverged"] == 0 and s["attitude_lost"] == 0
         assert s["mean"] == pytest.approx(x.mean(), rel=1e-12)
         assert s["std"] == pytest.approx(x.std(ddof=1), rel=1e-12)
-        lo, hi = stats.t.interval(0.95, 2, loc=x.mean(), scale=stats.sem(x))
-        assert (s["ci95_low"], s["ci95_high"]) == pytest.approx((lo, hi), rel=1e-12)
+        assert (s["ci95_low"], s["ci95_high"]) == pytest.approx(_scipy_ci(x), rel=1e-12)
+        assert s["worst_seed"] == table["seed"][np.argmax(x)] and s["worst"] == x.max()
     assert (out / "err_mean.png").is_file()
+    assert not (out / "runs").exists()  # no logs without --keep-logs
+
+
+def test_monte_carlo_keep_logs_writes_every_seed_log(tmp_path):
+    base = ROOT / "configs" / "spiral_random_clean.yaml"
+    out = tmp_path / "mc"
+    args = ["run", str(base), "--seeds", "0:3", "--set", "sim.duration=5", "--out", str(out),
+            "--workers", "2", "--keep-logs"]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    table = pd.read_csv(out / "metrics.csv")
+    for _, row in table.iterrows():  # OUT/runs/<point>/log.h5, point = the run's key
+        log = read_h5(out / "runs" / row["point"] / "log.h5")
+        assert log.seed == row["seed"]
+        assert metrics.compute(log)["err_mean"] == row["err_mean"]
+    assert len(list((out / "runs").glob("*/log.h5"))) == 3
+    assert "rovtrack plot" in res.output  # where the worst seed's log is
+    # a single run always writes its log: --keep-logs without --seeds is an input error
+    res = CliRunner().invoke(app, ["run", str(base), "--keep-logs", "--out", str(tmp_path / "one")])
+    assert res.exit_code == 2 and "--keep-logs needs --seeds" in res.output
+    assert not (tmp_path / "one").exists()
+
+
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_local_pool_gives_the_records_of_a_serial_run(base, method):
+    # 40 short points: chunks of 2 per task on 2 workers
+    p = spec.plan(base, {"seed": list(range(40))}, {"sim.duration": 1.5}, code="t")
+    tasks = [worker.PointTask(pt.key, pt.scenario) for pt in p.points]
+    assert executors.chunk_size(len(tasks), 2) == 2
+    serial = [worker.run_point(t) for t in tasks]
+    with executors.open_executor(ExecutorKind.local, 2, initializer=engine._INIT,
+                                 method=method) as pool:
+        pooled = dict(pool.imap_unordered(worker.run_point, tasks))
+    assert sorted(pooled) == list(range(40))
+    pids = set()
+    for i, rec in enumerate(serial):
+        other = pooled[i]
+        assert isinstance(other, resume.Record)
+        assert (other.key, other.status, other.error) == (rec.key, rec.status, rec.error)
+        a, b = rec.data["metrics"], other.data["metrics"]
+        assert a.keys() == b.keys()
+        for k in a.keys() - set(TIMING):
+            assert a[k] == b[k] or (math.isnan(a[k]) and math.isnan(b[k])), k
+        pids.add(other.data["worker"])
+    assert len(pids) == 2  # both workers ran points
+
+
+def test_run_chunk_returns_exceptions_as_outcomes():
+    def f(x):
+        if x == 2:
+            raise ValueError("two")
+        return x * 10
+
+    out = executors._run_chunk(f, [(5, 1), (6, 2), (7, 3)])
+    assert [i for i, _ in out] == [5, 6, 7]
+    assert out[0][1] == 10 and out[2][1] == 30 and isinstance(out[1][1], ValueError)
+    assert executors.chunk_size(1, 2) == 1 and executors.chunk_size(10**6, 2) == executors.MAX_CHUNK

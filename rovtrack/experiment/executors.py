@@ -7,13 +7,22 @@ itself: the local one is :class:`concurrent.futures.ProcessPoolExecutor`, the Da
 :class:`distributed.Client` (to ``scheduler`` or to a :class:`distributed.LocalCluster` it
 starts when no address is given).
 
-Every worker runs one BLAS/OpenMP thread: the local pool's initializer sets the environment
-variables and calls :func:`threadpoolctl.threadpool_limits`; Dask's nanny already sets the same
-variables for its worker processes (``distributed.nanny.pre-spawn-environ``), and
-:func:`limit_threads` is called again by the task itself, so both paths end the same.
+The local pool is started once per :func:`open_executor` (once per sweep) and its workers
+run every task of it. Its processes are forked where that is safe (:func:`start_method`):
+a forked worker starts in milliseconds with everything its parent imported, where a spawned
+one boots a fresh interpreter and imports numpy, scipy, piqp and pydantic again (most of a
+second, per worker, for runs of a few tens of milliseconds). Items go to the workers in
+chunks of several (:func:`chunk_size`), so that a short run does not pay a round trip.
 
-This module imports no numerical library at import time, so that the local pool's
-initializer can set the thread variables before numpy is loaded in a fresh worker.
+Every worker runs one BLAS/OpenMP thread: the local pool's initializer calls
+:func:`limit_threads` (environment variables, then :func:`threadpoolctl.threadpool_limits`)
+before the caller's own initializer; Dask's nanny already sets the same variables for its
+worker processes (``distributed.nanny.pre-spawn-environ``), and the sweep's task calls
+:func:`limit_threads` again (once per process), so both paths end the same.
+
+This module imports no numerical library at import time, so that a spawned worker sets the
+thread variables before numpy is loaded (the caller's initializer is named, not pickled, and
+imported after that).
 """
 
 from __future__ import annotations
@@ -21,9 +30,10 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import enum
-import functools
 import multiprocessing
 import os
+import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol, TypeVar
 
@@ -43,15 +53,22 @@ class ExecutorKind(enum.StrEnum):
     dask = "dask"
 
 
-@functools.cache
+_limited_pid: int | None = None
+
+
 def limit_threads() -> None:
-    """One BLAS/OpenMP thread in this process (idempotent; the worker initializer)."""
+    """One BLAS/OpenMP thread in this process, once per process (a forked child does it
+    again: the pid is checked, not a flag it inherits)."""
+    global _limited_pid
+    if _limited_pid == os.getpid():
+        return
     for var in _THREAD_VARS:
         os.environ[var] = "1"
     import numpy  # noqa: F401  (load the BLAS so that the limit applies to it)
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(limits=1)
+    _limited_pid = os.getpid()
 
 
 def default_workers() -> int:
@@ -71,16 +88,44 @@ class Pool(Protocol):
     def imap_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Outcome]: ...
 
 
+#: the largest number of items in one task of the local pool
+MAX_CHUNK = 16
+
+
+def chunk_size(n_items: int, workers: int) -> int:
+    """Items per task: about 8 tasks per worker (so that the last ones balance the load),
+    between 1 and :data:`MAX_CHUNK`."""
+    return max(1, min(MAX_CHUNK, n_items // (8 * max(1, workers))))
+
+
+def _run_chunk(fn: Callable[[T], R], chunk: list[tuple[int, T]]) -> list[Outcome]:
+    """In a worker: ``fn`` over a chunk of ``(index, item)``; an exception is the outcome."""
+    out: list[Outcome] = []
+    for i, item in chunk:
+        try:
+            out.append((i, fn(item)))
+        except Exception as exc:
+            out.append((i, exc))
+    return out
+
+
 class LocalPool:
-    def __init__(self, pool: cf.ProcessPoolExecutor) -> None:
+    def __init__(self, pool: cf.ProcessPoolExecutor, workers: int) -> None:
         self._pool = pool
+        self._workers = workers
 
     def imap_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[Outcome]:
-        futures = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
+        size = chunk_size(len(items), self._workers)
+        indexed = list(enumerate(items))
+        chunks = [indexed[k : k + size] for k in range(0, len(indexed), size)]
+        futures = {self._pool.submit(_run_chunk, fn, c): c for c in chunks}
         try:
             for fut in cf.as_completed(futures):
-                exc = fut.exception()
-                yield futures[fut], (exc if exc is not None else fut.result())
+                exc = fut.exception()  # the worker died or a result would not pickle
+                if exc is not None:
+                    yield from ((i, exc) for i, _ in futures[fut])
+                else:
+                    yield from fut.result()
         finally:
             for fut in futures:
                 fut.cancel()
@@ -108,21 +153,60 @@ class DaskPool:
             self._client.cancel(futures)
 
 
+def start_method() -> str:
+    """``fork`` on Linux when this process runs no other Python thread and has no OpenMP
+    runtime loaded (a fork copies only the calling thread, so a lock another thread holds
+    would stay locked in the child, and GNU OpenMP does not survive a fork); else ``spawn``.
+    The BLAS of numpy and scipy (OpenBLAS, pthreads) resets its thread pool on fork."""
+    if sys.platform != "linux" or threading.active_count() > 1:
+        return "spawn"
+    from threadpoolctl import threadpool_info
+
+    if any(lib.get("user_api") == "openmp" for lib in threadpool_info()):
+        return "spawn"
+    return "fork"
+
+
+def _init_worker(initializer: str | None) -> None:
+    limit_threads()
+    if initializer is not None:  # imported only now, after the thread limit
+        import importlib
+
+        module, _, name = initializer.partition(":")
+        getattr(importlib.import_module(module), name)()
+
+
+def _noop() -> None:
+    return None
+
+
 @contextlib.contextmanager
-def _open_local(workers: int, scheduler: str | None) -> Iterator[Pool]:
+def _open_local(
+    workers: int, scheduler: str | None, initializer: str | None = None,
+    method: str | None = None,
+) -> Iterator[Pool]:
     if scheduler is not None:
         raise ValueError("--scheduler needs --executor dask")
-    # spawn: no fork of a parent that runs threads (progress bar, BLAS)
-    ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=limit_threads)
+    method = method or start_method()
+    pool = cf.ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context(method),
+        initializer=_init_worker, initargs=(initializer,),
+    )
     try:
-        yield LocalPool(pool)
+        if method == "fork":
+            # the first task forks every worker: now, before the caller starts any thread
+            # (a progress bar), not at its first item
+            pool.submit(_noop).result()
+        yield LocalPool(pool, workers)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
 @contextlib.contextmanager
-def _open_dask(workers: int, scheduler: str | None) -> Iterator[Pool]:
+def _open_dask(
+    workers: int, scheduler: str | None, initializer: str | None = None,
+    method: str | None = None,
+) -> Iterator[Pool]:
     try:
         from distributed import Client, LocalCluster
     except ImportError as exc:  # pragma: no cover - depends on the install
@@ -143,19 +227,27 @@ def _open_dask(workers: int, scheduler: str | None) -> Iterator[Pool]:
         yield DaskPool(client)
 
 
-_OPENERS: dict[ExecutorKind, Callable[[int, str | None], contextlib.AbstractContextManager[Pool]]] = {
+_OPENERS: dict[ExecutorKind, Callable[..., contextlib.AbstractContextManager[Pool]]] = {
     ExecutorKind.local: _open_local,
     ExecutorKind.dask: _open_dask,
 }
 
 
 def open_executor(
-    kind: ExecutorKind, workers: int | None = None, scheduler: str | None = None
+    kind: ExecutorKind, workers: int | None = None, scheduler: str | None = None,
+    initializer: str | None = None, method: str | None = None,
 ) -> contextlib.AbstractContextManager[Pool]:
     """An executor of ``kind`` with ``workers`` processes (default: the usable CPUs).
 
-    For ``dask``, ``scheduler`` is the address of a running scheduler (``tcp://host:8786``);
+    ``local``: a pool of ``workers`` processes, started now and kept until the context ends;
+    each runs :func:`limit_threads` and then, once, the function ``initializer`` names as
+    ``"module:function"`` (imported in the worker after the thread limit, so that the
+    libraries it loads start with one thread; e.g. one importing what the tasks need).
+    ``method``: ``fork`` or ``spawn`` (default :func:`start_method`).
+
+    ``dask``: ``scheduler`` is the address of a running scheduler (``tcp://host:8786``);
     without it a ``LocalCluster`` of ``workers`` single-threaded processes is started on the
-    loopback interface and closed afterwards. ``workers`` does not size a remote cluster.
+    loopback interface and closed afterwards. ``workers`` does not size a remote cluster;
+    ``initializer`` and ``method`` are not used (the task itself must set up its worker).
     """
-    return _OPENERS[ExecutorKind(kind)](workers or default_workers(), scheduler)
+    return _OPENERS[ExecutorKind(kind)](workers or default_workers(), scheduler, initializer, method)

@@ -16,6 +16,11 @@ Columns (units m, rad, N, s):
   increment component; ``thrust_peak``: largest ``|F_p|`` [N]
 * ``qp_failures``: steps whose QP was not solved (``qp_status != 0``); ``qp_iter_mean``
 * ``diverged`` (0/1), ``diverged_time`` [s, NaN if not], ``n_steps``, ``n_steps_planned``
+* ``attitude_lost`` (0/1): 1 when the attitude error (the norm above) exceeds
+  :data:`ATTITUDE_LOST_RAD` = 1 rad at any state in the window, else 0: the vehicle tumbled,
+  whether or not the run was flagged as diverged. The Monte Carlo and sweep summaries count
+  such runs like divergences and leave them out of the statistics
+  (:mod:`rovtrack.experiment.sweep.tables`)
 * ``step_time_median``, ``step_time_p95`` [s]
 """
 
@@ -23,19 +28,24 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from rovtrack.model.kinematics import wrap_angle
 from rovtrack.sim.log import SimLog, atomic_write
+
+if TYPE_CHECKING:  # pandas is imported where a table is made, not by the workers that run
+    import pandas as pd
+
+#: attitude error [rad] above which a run has lost its attitude (``attitude_lost``)
+ATTITUDE_LOST_RAD = 1.0
 
 COLUMNS = (
     "name", "seed", "t_start", "err_mean", "err_rms", "err_max", "rms_x", "rms_y", "rms_z",
     "rms_axis_mean", "err_mean_all", "rms_axis_mean_all", "err_final", "att_err_rms",
     "att_err_max", "tau_rms", "h_max_abs", "thrust_peak", "qp_failures", "qp_iter_mean",
-    "diverged", "diverged_time", "n_steps", "n_steps_planned", "step_time_median",
+    "diverged", "diverged_time", "attitude_lost", "n_steps", "n_steps_planned", "step_time_median",
     "step_time_p95",
 )
 
@@ -84,6 +94,7 @@ def compute(log: SimLog, t_start: float = 0.0) -> dict[str, Any]:
         "qp_iter_mean": _stat(np.mean, log.qp_iterations),
         "diverged": int(log.diverged),
         "diverged_time": log.diverged_time,
+        "attitude_lost": int(bool(np.any(ean > ATTITUDE_LOST_RAD))),
         "n_steps": log.n,
         "n_steps_planned": log.n_steps_planned,
         "step_time_median": _stat(np.median, log.step_time),
@@ -92,6 +103,8 @@ def compute(log: SimLog, t_start: float = 0.0) -> dict[str, Any]:
 
 
 def to_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
+    import pandas as pd
+
     return pd.DataFrame(rows, columns=list(COLUMNS) + [c for c in rows[0] if c not in COLUMNS])
 
 

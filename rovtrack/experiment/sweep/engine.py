@@ -15,7 +15,11 @@ Outputs in the sweep's folder ``DIR``:
 * ``err_mean.png``: see :mod:`.figures`.
 * ``sweep.json``: the sweep as resolved (source, spec, code version, point keys).
 * ``runs/<key>/log.h5`` only with ``keep_logs`` (needs a file system shared with remote
-  Dask workers).
+  Dask workers); ``key`` is the ``point`` column of ``metrics.csv``.
+
+The points run in :mod:`.worker` (:func:`~.worker.run_point`, one validated scenario each);
+the local executor's pool is started once per sweep, before the progress bar, with
+:func:`.worker.init` as its initializer.
 """
 
 from __future__ import annotations
@@ -23,16 +27,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import socket
-import time
-import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 from rich.console import Console
 from rich.progress import (
@@ -44,52 +43,23 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from rovtrack.config import Scenario
 from rovtrack.experiment import resume
-from rovtrack.experiment.executors import ExecutorKind, default_workers, limit_threads, open_executor
+from rovtrack.experiment.executors import ExecutorKind, default_workers, open_executor
 from rovtrack.experiment.sweep.figures import plot_metric
 from rovtrack.experiment.sweep.spec import SweepPlan
-from rovtrack.experiment.sweep.tables import MAIN_METRIC, build_table, record_path, summarise
+from rovtrack.experiment.sweep.tables import (
+    MAIN_METRIC,
+    build_table,
+    failure,
+    record_path,
+    summarise,
+)
+from rovtrack.experiment.sweep.worker import PointTask, init, run_point, warm_up
 from rovtrack.sim import metrics
 from rovtrack.sim.log import atomic_write
 
-
-@dataclass(frozen=True)
-class PointTask:
-    """What a worker needs for one point (picklable)."""
-
-    key: str
-    scenario: Scenario
-    log_path: str | None = None
-
-
-def _plain(v: Any) -> Any:
-    return v.item() if isinstance(v, np.generic) else v
-
-
-def run_point(task: PointTask) -> resume.Record:
-    """Run one point in a worker; never raises: an exception becomes status ``error``."""
-    from rovtrack.sim.loop import run
-
-    limit_threads()
-    t0 = time.perf_counter()
-    row: dict[str, Any] = {}
-    try:
-        log = run(task.scenario)
-        row = {k: _plain(v) for k, v in metrics.compute(log, task.scenario.metrics.t_start).items()}
-        if task.log_path is not None:
-            from rovtrack.sim.log import write_h5
-
-            write_h5(log, task.log_path)
-        status, error = ("diverged", log.diverged_reason) if log.diverged else ("ok", "")
-    except Exception as exc:
-        status = "error"
-        error = f"{type(exc).__name__}: {exc}\n" + traceback.format_exc(limit=-3)
-    return resume.Record(task.key, status, error, {
-        "metrics": row,
-        "wall_time": time.perf_counter() - t0,
-        "worker": f"{socket.gethostname()}:{os.getpid()}",
-    })
+#: the local pool's initializer, by name
+_INIT = f"{init.__module__}:{init.__qualname__}"
 
 
 @dataclass
@@ -100,6 +70,7 @@ class SweepResult:
     skipped: int = 0
     n_ok: int = 0
     n_diverged: int = 0
+    n_attitude_lost: int = 0  # of the n_ok
     n_error: int = 0
     table: pd.DataFrame = field(default_factory=pd.DataFrame)
     summary: pd.DataFrame = field(default_factory=pd.DataFrame)
@@ -139,8 +110,9 @@ def run_sweep(
     if tasks:
         todo = list(tasks.values())
         n_workers = min(workers or default_workers(), len(todo))
+        warm_up()  # here, so that forked workers have it done
         bar = _progress(console)
-        with bar, open_executor(executor, n_workers, scheduler) as pool:
+        with open_executor(executor, n_workers, scheduler, _INIT) as pool, bar:
             task_id = bar.add_task("sweep", total=len(todo), failed=0)
             failed = 0
             for i, outcome in pool.imap_unordered(run_point, todo):
@@ -192,6 +164,7 @@ def _assemble(sweep: SweepPlan, out: Path, result: SweepResult) -> None:
     result.n_ok = int(status.get("ok", 0))
     result.n_diverged = int(status.get("diverged", 0))
     result.n_error = int(status.get("error", 0))
+    result.n_attitude_lost = int((failure(table) == "attitude lost").sum())
     files = result.files
     files["metrics"] = metrics.write_csv(table, out / "metrics.csv")
     files["summary"] = metrics.write_csv(summary, out / "summary.csv")

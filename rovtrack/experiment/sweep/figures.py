@@ -2,7 +2,10 @@
 
 A line with its 95 % CI for one parameter, a heat-map of the mean for two, one line per
 combination of the others beyond; for a Monte Carlo run (``seed`` alone) the per-seed values
-with their mean and its CI.
+with their mean and its CI. The mean and the CI are those of :mod:`.tables`: of the runs that
+neither diverged nor lost their attitude; in the Monte Carlo figure those runs are drawn
+apart (their own markers, not in the mean), on a log axis when the values span more than
+two decades.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rovtrack.experiment.sweep.tables import MAIN_METRIC
+from rovtrack.experiment.sweep.tables import MAIN_METRIC, failure
 
 
 def _positions(values: list[Any]) -> tuple[np.ndarray, list[str] | None]:
@@ -40,7 +43,16 @@ def plot_metric(
     if not axes_params:  # Monte Carlo: per-seed values, mean and its CI
         y = pd.to_numeric(table[metric], errors="coerce").to_numpy(dtype=float)
         x = table["seed"].to_numpy(dtype=float)
-        ax.plot(x, y, "o", label="runs")
+        why = failure(table).to_numpy()
+        for what, style, label in (("", "o", "runs"),
+                                   ("diverged", "rx", "diverged (not in the mean)"),
+                                   ("attitude lost", "m^", "attitude lost (not in the mean)")):
+            sel = why == what
+            if sel.any():
+                ax.plot(x[sel], y[sel], style, label=label)
+        pos = y[np.isfinite(y)]
+        if len(pos) and pos.min() > 0 and pos.max() > 100 * pos.min():
+            ax.set_yscale("log")
         if len(s):
             r = s.iloc[0]
             ax.axhline(r["mean"], color="C1", label=f"mean {r['mean']:.4g}")
@@ -79,6 +91,7 @@ def plot_metric(
             ax.legend(fontsize=8)
     if len(axes_params) != 2:
         ax.set_ylabel(f"{metric} [m]")
-    ax.set_title(f"{metric} [m]: mean over seeds" + ("" if len(axes_params) == 2 else ", 95 % CI"))
+    ax.set_title(f"{metric} [m]: mean over seeds" + ("" if len(axes_params) == 2 else ", 95 % CI")
+                 + " (diverged, attitude lost: left out)", fontsize=10)
     fig.savefig(path, dpi=110)
     return path
