@@ -24,7 +24,6 @@ import tempfile
 import time
 import warnings
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,6 +51,8 @@ T_STEP_MEDIAN, T_STEP_P95 = 250e-6, 400e-6
 T_RUN = 0.25
 T_N100 = 5e-3
 DOMPC_RATIO = 30.0
+# target of issue 11: the Monte Carlo runs on 2 workers vs 1 process
+T_SCALE_2 = 1.6
 
 
 # --------------------------------------------------------------------------- helpers
@@ -641,50 +642,53 @@ def bench_dompc_one(rep: Report, steps: int, q_u: float, what: str) -> None:
 
 
 # --------------------------------------------------------------------------- 5. throughput
-def _one_run(seed: int) -> float:
-    with threadpool_limits(1):
-        t0 = time.perf_counter()
-        run(scenario(f"seed={seed}"))
-        return time.perf_counter() - t0
-
-
 def bench_throughput(rep: Report, n_runs: int, workers: int) -> None:
-    print(f"\n[5] throughput: {n_runs} Monte Carlo runs (400 steps each), {workers} workers")
+    """The same ``n_runs`` points of a Monte Carlo over seeds, one process vs ``workers``."""
+    from rovtrack.experiment.executors import ExecutorKind, open_executor, start_method
+    from rovtrack.experiment.sweep import engine
+    from rovtrack.experiment.sweep.spec import monte_carlo_plan
+    from rovtrack.experiment.sweep.worker import PointTask, run_point
+
+    print(f"\n[5] throughput: {n_runs} Monte Carlo runs (400 steps each), 1 process vs {workers} workers")
     sec = "throughput (Monte Carlo over seeds, 400-step spiral)"
-    t0 = time.perf_counter()
-    for seed in range(max(2, n_runs // 4)):
-        _one_run(seed)
-    serial = (time.perf_counter() - t0) / max(2, n_runs // 4)
-    rep.add(sec, "1 process, in this process", f"{60 / serial:,.0f} runs/min")
-    how = "concurrent.futures.ProcessPoolExecutor"
-    try:
-        from rovtrack.experiment.executors import ExecutorKind
-        from rovtrack.experiment.sweep.engine import run_sweep
-        from rovtrack.experiment.sweep.spec import monte_carlo_plan
-    except ImportError:
-        run_sweep = None  # type: ignore[assignment]
-    wall = math.nan
-    if run_sweep is not None:
-        how = "rovtrack.experiment.sweep.engine.run_sweep, local executor"
-        try:
-            plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
-            with tempfile.TemporaryDirectory() as tmp:
-                t0 = time.perf_counter()
-                result = run_sweep(plan, tmp, ExecutorKind.local, workers=workers)
-                wall = time.perf_counter() - t0
-            if result.n_error:
-                raise RuntimeError(f"{result.n_error} points raised")
-        except Exception as exc:  # the sweep engine changed or failed: plain process pool
-            how = f"ProcessPoolExecutor (rovtrack.experiment.sweep failed: {type(exc).__name__}: {exc})"
-            wall = math.nan
-    if not math.isfinite(wall):
-        t0 = time.perf_counter()
-        with ProcessPoolExecutor(workers) as pool:
-            list(pool.map(_one_run, range(n_runs)))
-        wall = time.perf_counter() - t0
-    rate = n_runs / wall * 60
-    rep.add(sec, f"{workers} worker processes ({n_runs} runs, incl. start-up)", f"{rate:,.0f} runs/min",
-            f"{rate / (60 / serial):.2f}x one process", how)
+    pc = time.perf_counter
+    plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
+    tasks = [PointTask(p.key, p.scenario) for p in plan.points]
+    with threadpool_limits(1):
+        t0 = pc()
+        for t in tasks:
+            run_point(t)
+        serial = pc() - t0
+    rate1 = n_runs / serial * 60
+    rep.add(sec, f"1 process: the {n_runs} runs one after another", f"{rate1:,.0f} runs/min", "",
+            f"rovtrack.experiment.sweep.worker.run_point in this process, 1 BLAS thread; {serial:.2f} s")
+    done: list[float] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = pc()
+        result = engine.run_sweep(plan, tmp, ExecutorKind.local, workers=workers,
+                                  on_point=lambda rec: done.append(pc()))
+        whole = pc() - t0
+    runs = done[-1] - t0 if done else math.nan
+    bad = f"; {result.n_error} points raised" if result.n_error else ""
+    rate = n_runs / runs * 60
+    target = f"target >= {T_SCALE_2:g}x: {check(rate / rate1 >= T_SCALE_2)}; " if workers == 2 else ""
+    rep.add(sec, f"{workers} workers: the same runs (pool start-up, records)", f"{rate:,.0f} runs/min",
+            f"{rate / rate1:.2f}x one process",
+            f"{target}run_sweep, local executor, {start_method()} start; {runs:.2f} s to the last "
+            f"record{bad}")
+    rate = n_runs / whole * 60
+    rep.add(sec, f"{workers} workers: the whole sweep (+ tables, err_mean.png)", f"{rate:,.0f} runs/min",
+            f"{rate / rate1:.2f}x one process",
+            f"run_sweep as `rovtrack run --seeds` calls it; {whole:.2f} s")
+    t0 = pc()
+    with open_executor(ExecutorKind.local, workers, initializer=engine._INIT, method="spawn") as pool:
+        for _ in pool.imap_unordered(run_point, tasks):
+            pass
+    spawned = pc() - t0
+    rate = n_runs / spawned * 60
+    rep.add(sec, f"{workers} spawned workers: the same runs (start-up)", f"{rate:,.0f} runs/min",
+            f"{rate / rate1:.2f}x one process",
+            f"the local executor with spawn instead of fork, no records; {spawned:.2f} s")
 
 
 # --------------------------------------------------------------------------- main
