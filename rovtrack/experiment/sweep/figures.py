@@ -44,12 +44,12 @@ def plot_metric(
         y = pd.to_numeric(table[metric], errors="coerce").to_numpy(dtype=float)
         x = table["seed"].to_numpy(dtype=float)
         why = failure(table).to_numpy()
-        for what, style, label in (("", "o", "runs"),
-                                   ("diverged", "rx", "diverged (not in the mean)"),
-                                   ("attitude lost", "m^", "attitude lost (not in the mean)")):
+        for what, style, name in (("", "o", "runs"),
+                                  ("diverged", "rx", "diverged (not in the mean)"),
+                                  ("attitude lost", "m^", "attitude lost (not in the mean)")):
             sel = why == what
             if sel.any():
-                ax.plot(x[sel], y[sel], style, label=label)
+                ax.plot(x[sel], y[sel], style, label=name)
         pos = y[np.isfinite(y)]
         if len(pos) and pos.min() > 0 and pos.max() > 100 * pos.min():
             ax.set_yscale("log")
