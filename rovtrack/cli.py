@@ -258,11 +258,17 @@ def _sweep_summary(result: object, names: tuple[str, ...]) -> None:
                         f"95 % bootstrap CI, {BOOTSTRAP_METHOD}, {N_RESAMPLES} resamples)")
         for c in [*groups, "metric", "n", "mean", "95 % CI", "median", "IQR", "worst (seed)"]:
             t.add_column(c, justify="right")
+        def num(v: float) -> str:
+            return "–" if pd.isna(v) else f"{v:.4g}"
+
+        def span(a: float, b: float) -> str:  # escaped: [nan, ...] would read as markup
+            return "–" if pd.isna(a) else escape(f"[{a:.4g}, {b:.4g}]")
+
         for _, r in s.iterrows():
-            worst = "" if pd.isna(r["worst_seed"]) else f"{r['worst']:.4g} ({r['worst_seed']})"
-            t.add_row(*[str(r[g]) for g in groups], str(r["metric"]), str(r["n"]),
-                      f"{r['mean']:.4g}", f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]",
-                      f"{r['median']:.4g}", f"[{r['q25']:.4g}, {r['q75']:.4g}]", worst)
+            worst = "–" if pd.isna(r["worst_seed"]) else f"{r['worst']:.4g} ({r['worst_seed']})"
+            t.add_row(*[escape(str(r[g])) for g in groups], str(r["metric"]), str(r["n"]),
+                      num(r["mean"]), span(r["ci95_low"], r["ci95_high"]), num(r["median"]),
+                      span(r["q25"], r["q75"]), worst)
         console.print(t)
     _left_out(s.drop_duplicates(subset=groups) if groups else s.head(1), groups)
     console.print(
