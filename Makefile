@@ -39,6 +39,7 @@ golden: install
 # Speed benchmarks (benchmarks/README.md): one run, one table. Installs the optional `bench`
 # extra (do-mpc + casadi) for the side-by-side row; without it that row is skipped.
 # BLAS threads are limited inside the script (it also measures the default). BENCH_ARGS=--quick;
+# BENCH_ARGS="--only throughput" runs one row group (groups: bench.py --help);
 # BENCH_ARGS='--baseline COMMIT' compares the control step with that commit's ('none': skip).
 .PHONY: bench
 bench: install

@@ -718,6 +718,10 @@ def machine() -> list[str]:
     ]
 
 
+#: the row groups, in the order they run (``--only``)
+GROUPS = ("step", "baseline", "run", "horizon", "dompc", "throughput")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
@@ -726,17 +730,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", metavar="COMMIT", default=None,
                     help=f"compare the control step with this commit's, side by side (default "
                          f"{BASELINE} when this is a git checkout holding it; 'none': skip)")
+    ap.add_argument("--only", metavar="GROUPS", default=",".join(GROUPS),
+                    help=f"run only these row groups, comma-separated (default: all of "
+                         f"{', '.join(GROUPS)})")
     args = ap.parse_args(argv)
     q = args.quick
+    only = set(args.only.split(","))
+    if not only <= set(GROUPS):
+        ap.error(f"--only: unknown group(s) {', '.join(sorted(only - set(GROUPS)))}; "
+                 f"groups: {', '.join(GROUPS)}")
     header = machine()
     print("rovtrack benchmarks\n" + "\n".join("  " + h for h in header))
     rep = Report()
-    bench_control_step(rep, repeats=2 if q else 5)
-    bench_before_after(rep, args.baseline, rounds=4 if q else 20)
-    bench_whole_run(rep, repeats=3 if q else 7)
-    bench_horizons(rep, steps=20 if q else 60)
-    bench_dompc(rep, steps=10 if q else 40)
-    bench_throughput(rep, n_runs=4 if q else 40, workers=args.workers)
+    if "step" in only:
+        bench_control_step(rep, repeats=2 if q else 5)
+    if "baseline" in only:
+        bench_before_after(rep, args.baseline, rounds=4 if q else 20)
+    if "run" in only:
+        bench_whole_run(rep, repeats=3 if q else 7)
+    if "horizon" in only:
+        bench_horizons(rep, steps=20 if q else 60)
+    if "dompc" in only:
+        bench_dompc(rep, steps=10 if q else 40)
+    if "throughput" in only:
+        bench_throughput(rep, n_runs=4 if q else 40, workers=args.workers)
     md = "\n".join(["- " + h for h in header]) + "\n\n" + rep.markdown() + "\n"
     print("\n" + md)
     if args.markdown:
