@@ -403,6 +403,21 @@ def test_monte_carlo_keep_logs_writes_every_seed_log(tmp_path):
     assert not (tmp_path / "one").exists()
 
 
+def test_monte_carlo_names_the_seeds_left_out(tmp_path):
+    # a tiny divergence limit: every seed diverges at its first step; nothing is left to
+    # summarise, and that is said, not an exception or a made-up interval
+    base = ROOT / "configs" / "spiral_random_clean.yaml"
+    out = tmp_path / "mc"
+    res = CliRunner().invoke(app, ["run", str(base), "--seeds", "3,5", "--set", "sim.duration=5",
+                                   "--set", "sim.divergence_error=0.01", "--out", str(out),
+                                   "--workers", "1"])
+    assert res.exit_code == 0, res.output
+    assert "left out of the statistics: 2 diverged (seeds 3, 5)" in res.output
+    s = pd.read_csv(out / "summary.csv").set_index("metric").loc["err_mean"]
+    assert s["n"] == 0 and s["runs"] == 2 and s["diverged"] == 2
+    assert json.loads(s["diverged_seeds"]) == [3, 5] and math.isnan(s["ci95_low"])
+
+
 @pytest.mark.parametrize("method", ["fork", "spawn"])
 def test_local_pool_gives_the_records_of_a_serial_run(base, method):
     # 40 short points: chunks of 2 per task on 2 workers
