@@ -419,11 +419,11 @@ def test_monte_carlo_names_the_seeds_left_out(tmp_path):
 
 
 @pytest.mark.parametrize("method", ["fork", "spawn"])
-def test_local_pool_gives_the_records_of_a_serial_run(base, method):
-    # 40 short points: chunks of 2 per task on 2 workers
+def test_local_pool_gives_the_records_of_a_serial_run(base, method, monkeypatch):
+    # 40 short points in chunks of 3 (the last one of 1) on 2 workers
     p = spec.plan(base, {"seed": list(range(40))}, {"sim.duration": 1.5}, code="t")
     tasks = [worker.PointTask(pt.key, pt.scenario) for pt in p.points]
-    assert executors.chunk_size(len(tasks), 2) == 2
+    monkeypatch.setattr(executors, "chunk_size", lambda n, w: 3)  # called in this process
     serial = [worker.run_point(t) for t in tasks]
     with executors.open_executor(ExecutorKind.local, 2, initializer=engine._INIT,
                                  method=method) as pool:
@@ -451,4 +451,6 @@ def test_run_chunk_returns_exceptions_as_outcomes():
     out = executors._run_chunk(f, [(5, 1), (6, 2), (7, 3)])
     assert [i for i, _ in out] == [5, 6, 7]
     assert out[0][1] == 10 and out[2][1] == 30 and isinstance(out[1][1], ValueError)
-    assert executors.chunk_size(1, 2) == 1 and executors.chunk_size(10**6, 2) == executors.MAX_CHUNK
+    size = executors.chunk_size
+    assert size(1, 2) == size(40, 2) == 1 and size(128, 2) == 2
+    assert size(10**6, 2) == executors.MAX_CHUNK

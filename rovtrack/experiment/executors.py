@@ -11,8 +11,8 @@ The local pool is started once per :func:`open_executor` (once per sweep) and it
 run every task of it. Its processes are forked where that is safe (:func:`start_method`):
 a forked worker starts in milliseconds with everything its parent imported, where a spawned
 one boots a fresh interpreter and imports numpy, scipy, piqp and pydantic again (most of a
-second, per worker, for runs of a few tens of milliseconds). Items go to the workers in
-chunks of several (:func:`chunk_size`), so that a short run does not pay a round trip.
+second, per worker, for runs of a few tens of milliseconds). Many items go to the workers
+in chunks of several (:func:`chunk_size`), so that short runs do not each pay a round trip.
 
 Every worker runs one BLAS/OpenMP thread: the local pool's initializer calls
 :func:`limit_threads` (environment variables, then :func:`threadpoolctl.threadpool_limits`)
@@ -93,9 +93,13 @@ MAX_CHUNK = 16
 
 
 def chunk_size(n_items: int, workers: int) -> int:
-    """Items per task: about 8 tasks per worker (so that the last ones balance the load),
-    between 1 and :data:`MAX_CHUNK`."""
-    return max(1, min(MAX_CHUNK, n_items // (8 * max(1, workers))))
+    """Items per task: at least 32 tasks per worker, between 1 and :data:`MAX_CHUNK`.
+
+    A task costs about a millisecond of round trip (pickling, the pipes), a run of the
+    400-step spiral 80 ms: chunks pay for runs of a few milliseconds. A worker that draws the
+    last chunk may work alone for up to one chunk at the end, so chunks stay small against a
+    worker's share (at most 1/32 of it)."""
+    return max(1, min(MAX_CHUNK, n_items // (32 * max(1, workers))))
 
 
 def _run_chunk(fn: Callable[[T], R], chunk: list[tuple[int, T]]) -> list[Outcome]:
