@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import warnings
 from pathlib import Path
 
@@ -438,8 +439,8 @@ def test_local_pool_gives_the_records_of_a_serial_run(base, method, monkeypatch)
         assert a.keys() == b.keys()
         for k in a.keys() - set(TIMING):
             assert a[k] == b[k] or (math.isnan(a[k]) and math.isnan(b[k])), k
-        pids.add(other.data["worker"])
-    assert len(pids) == 2  # both workers ran points
+        pids.add(int(other.data["worker"].rpartition(":")[2]))
+    assert os.getpid() not in pids  # (how many workers got a chunk depends on timing)
 
 
 def test_run_chunk_returns_exceptions_as_outcomes():
