@@ -642,53 +642,82 @@ def bench_dompc_one(rep: Report, steps: int, q_u: float, what: str) -> None:
 
 
 # --------------------------------------------------------------------------- 5. throughput
-def bench_throughput(rep: Report, n_runs: int, workers: int) -> None:
-    """The same ``n_runs`` points of a Monte Carlo over seeds, one process vs ``workers``."""
+def bench_throughput(rep: Report, n_runs: int, workers: int, rounds: int) -> None:
+    """The same ``n_runs`` points of a Monte Carlo over seeds, one process vs ``workers``,
+    ``rounds`` times interleaved (in the order 1 N s, s N 1, 1 N s, ...: machine load hits
+    all alike); rates are medians over the rounds, ratios medians of the per-round ratios."""
     from rovtrack.experiment.executors import ExecutorKind, open_executor, start_method
     from rovtrack.experiment.sweep import engine
     from rovtrack.experiment.sweep.spec import monte_carlo_plan
     from rovtrack.experiment.sweep.worker import PointTask, run_point
 
-    print(f"\n[5] throughput: {n_runs} Monte Carlo runs (400 steps each), 1 process vs {workers} workers")
+    print(f"\n[5] throughput: {n_runs} Monte Carlo runs (400 steps each), 1 process vs {workers} "
+          f"workers, {rounds} rounds")
     sec = "throughput (Monte Carlo over seeds, 400-step spiral)"
     pc = time.perf_counter
     plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
     tasks = [PointTask(p.key, p.scenario) for p in plan.points]
-    with threadpool_limits(1):
+    n_error = 0
+
+    def serial() -> dict[str, float]:
+        with threadpool_limits(1):
+            t0 = pc()
+            for t in tasks:
+                run_point(t)
+            return {"serial": pc() - t0}
+
+    def sweep() -> dict[str, float]:
+        nonlocal n_error
+        done: list[float] = []
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = pc()
+            result = engine.run_sweep(plan, tmp, ExecutorKind.local, workers=workers,
+                                      on_point=lambda rec: done.append(pc()))
+            whole = pc() - t0
+        n_error += result.n_error
+        return {"runs": done[-1] - t0, "whole": whole}
+
+    def spawned() -> dict[str, float]:
         t0 = pc()
-        for t in tasks:
-            run_point(t)
-        serial = pc() - t0
-    rate1 = n_runs / serial * 60
-    rep.add(sec, f"1 process: the {n_runs} runs one after another", f"{rate1:,.0f} runs/min", "",
-            f"rovtrack.experiment.sweep.worker.run_point in this process, 1 BLAS thread; {serial:.2f} s")
-    done: list[float] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = pc()
-        result = engine.run_sweep(plan, tmp, ExecutorKind.local, workers=workers,
-                                  on_point=lambda rec: done.append(pc()))
-        whole = pc() - t0
-    runs = done[-1] - t0 if done else math.nan
-    bad = f"; {result.n_error} points raised" if result.n_error else ""
-    rate = n_runs / runs * 60
-    target = f"target >= {T_SCALE_2:g}x: {check(rate / rate1 >= T_SCALE_2)}; " if workers == 2 else ""
-    rep.add(sec, f"{workers} workers: the same runs (pool start-up, records)", f"{rate:,.0f} runs/min",
-            f"{rate / rate1:.2f}x one process",
-            f"{target}run_sweep, local executor, {start_method()} start; {runs:.2f} s to the last "
-            f"record{bad}")
-    rate = n_runs / whole * 60
-    rep.add(sec, f"{workers} workers: the whole sweep (+ tables, err_mean.png)", f"{rate:,.0f} runs/min",
-            f"{rate / rate1:.2f}x one process",
-            f"run_sweep as `rovtrack run --seeds` calls it; {whole:.2f} s")
-    t0 = pc()
-    with open_executor(ExecutorKind.local, workers, initializer=engine._INIT, method="spawn") as pool:
-        for _ in pool.imap_unordered(run_point, tasks):
-            pass
-    spawned = pc() - t0
-    rate = n_runs / spawned * 60
-    rep.add(sec, f"{workers} spawned workers: the same runs (start-up)", f"{rate:,.0f} runs/min",
-            f"{rate / rate1:.2f}x one process",
-            f"the local executor with spawn instead of fork, no records; {spawned:.2f} s")
+        with open_executor(ExecutorKind.local, workers, initializer=engine._INIT,
+                           method="spawn") as pool:
+            for _ in pool.imap_unordered(run_point, tasks):
+                pass
+        return {"spawn": pc() - t0}
+
+    walls: list[dict[str, float]] = []
+    for r in range(rounds):
+        w: dict[str, float] = {}
+        for f in (serial, sweep, spawned) if r % 2 == 0 else (spawned, sweep, serial):
+            w |= f()
+        walls.append(w)
+
+    def rate(k: str) -> float:
+        return n_runs / statistics.median(w[k] for w in walls) * 60
+
+    def ratio(k: str) -> tuple[float, str]:
+        rs = [w["serial"] / w[k] for w in walls]
+        span = f" (rounds: {min(rs):.2f}-{max(rs):.2f}x)" if len(rs) > 1 else ""
+        return statistics.median(rs), span
+
+    med = statistics.median(w["serial"] for w in walls)
+    rep.add(sec, f"1 process: the {n_runs} runs one after another", f"{rate('serial'):,.0f} runs/min",
+            "", f"rovtrack.experiment.sweep.worker.run_point in this process, 1 BLAS thread; "
+            f"median {med:.2f} s of {rounds} rounds")
+    x, span = ratio("runs")
+    target = (f"target >= {T_SCALE_2:g}x: {check(x >= T_SCALE_2)}; "
+              if workers == 2 and n_runs >= 40 else "")  # the target's setting
+    bad = f"; {n_error} points raised" if n_error else ""
+    rep.add(sec, f"{workers} workers: the same runs (pool start-up, records)",
+            f"{rate('runs'):,.0f} runs/min", f"{x:.2f}x one process{span}",
+            f"{target}run_sweep, local executor, {start_method()} start; to the last record{bad}")
+    x, span = ratio("whole")
+    rep.add(sec, f"{workers} workers: the whole sweep (+ tables, err_mean.png)",
+            f"{rate('whole'):,.0f} runs/min", f"{x:.2f}x one process{span}",
+            "run_sweep as `rovtrack run --seeds` calls it")
+    x, span = ratio("spawn")
+    rep.add(sec, f"{workers} spawned workers: the same runs (start-up)", f"{rate('spawn'):,.0f} runs/min",
+            f"{x:.2f}x one process{span}", "the local executor with spawn instead of fork, no records")
 
 
 # --------------------------------------------------------------------------- main
@@ -753,7 +782,7 @@ def main(argv: list[str] | None = None) -> int:
     if "dompc" in only:
         bench_dompc(rep, steps=10 if q else 40)
     if "throughput" in only:
-        bench_throughput(rep, n_runs=4 if q else 40, workers=args.workers)
+        bench_throughput(rep, n_runs=4 if q else 40, workers=args.workers, rounds=1 if q else 3)
     md = "\n".join(["- " + h for h in header]) + "\n\n" + rep.markdown() + "\n"
     print("\n" + md)
     if args.markdown:
