@@ -642,6 +642,32 @@ def bench_dompc_one(rep: Report, steps: int, q_u: float, what: str) -> None:
 
 
 # --------------------------------------------------------------------------- 5. throughput
+def _spin(n: int = 3_000_000) -> int:
+    """Pure-Python CPU work (no memory traffic, no library): the machine's own scaling."""
+    acc = 0
+    for i in range(n):
+        acc += i * i
+    return acc
+
+
+def _ceiling(workers: int) -> float:
+    """The speed-up ``workers`` processes get over one on the same CPU-bound work now: what
+    the cores give (other load, shared hardware threads), not rovtrack."""
+    import multiprocessing
+
+    t0 = time.perf_counter()
+    for _ in range(workers):
+        _spin()
+    one = time.perf_counter() - t0
+    ps = [multiprocessing.get_context("fork").Process(target=_spin) for _ in range(workers)]
+    t0 = time.perf_counter()
+    for p in ps:
+        p.start()
+    for p in ps:
+        p.join()
+    return one / (time.perf_counter() - t0)
+
+
 def bench_throughput(rep: Report, n_runs: int, workers: int, rounds: int) -> None:
     """The same ``n_runs`` points of a Monte Carlo over seeds, one process vs ``workers``,
     ``rounds`` times interleaved (in the order 1 N s, s N 1, 1 N s, ...: machine load hits
@@ -686,11 +712,13 @@ def bench_throughput(rep: Report, n_runs: int, workers: int, rounds: int) -> Non
         return {"spawn": pc() - t0}
 
     walls: list[dict[str, float]] = []
+    ceilings = []
     for r in range(rounds):
         w: dict[str, float] = {}
         for f in (serial, sweep, spawned) if r % 2 == 0 else (spawned, sweep, serial):
             w |= f()
         walls.append(w)
+        ceilings.append(_ceiling(workers))
 
     def rate(k: str) -> float:
         return n_runs / statistics.median(w[k] for w in walls) * 60
@@ -718,6 +746,10 @@ def bench_throughput(rep: Report, n_runs: int, workers: int, rounds: int) -> Non
     x, span = ratio("spawn")
     rep.add(sec, f"{workers} spawned workers: the same runs (start-up)", f"{rate('spawn'):,.0f} runs/min",
             f"{x:.2f}x one process{span}", "the local executor with spawn instead of fork, no records")
+    span = f" (rounds: {min(ceilings):.2f}-{max(ceilings):.2f}x)" if rounds > 1 else ""
+    rep.add(sec, f"the machine: {workers} processes vs 1 on a pure-Python loop",
+            f"{statistics.median(ceilings):.2f}x", span.strip(" ()"),
+            "the cores' own scaling at the time (other load), after each round: the ceiling")
 
 
 # --------------------------------------------------------------------------- main
