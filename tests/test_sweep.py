@@ -73,6 +73,7 @@ def test_points_resolve_like_set_overrides(base):
 def test_key_depends_on_config_and_code(base):
     a = small_plan(base).points[0]
     assert resume.run_key(a.scenario, "test") == a.key
+    assert a.config == a.scenario.to_yaml()  # made once, stored in the record
     assert resume.run_key(a.scenario, "other") != a.key
     b = small_plan(base).points[1]
     assert b.key != a.key

@@ -36,8 +36,14 @@ def run_key(scenario: Scenario, code: str | None = None) -> str:
     """The resume key of one run: SHA-256 of the code version (default
     :func:`~rovtrack.experiment.provenance.code_version`) and the resolved scenario, 16 hex
     digits."""
+    return config_key(scenario.to_yaml(), code)
+
+
+def config_key(config: str, code: str | None = None) -> str:
+    """:func:`run_key` of the scenario whose ``Scenario.to_yaml()`` is ``config`` (for a
+    caller that keeps the YAML anyway: dumping it costs milliseconds)."""
     code = code_version() if code is None else code
-    return hashlib.sha256(f"{code}\n{scenario.to_yaml()}".encode()).hexdigest()[:16]
+    return hashlib.sha256(f"{code}\n{config}".encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)

@@ -125,7 +125,7 @@ def run_sweep(
                 p = by_key[t.key]
                 rec = dataclasses.replace(rec, data=rec.data | {
                     "params": p.params, "code_version": sweep.code_version,
-                    "config": p.scenario.to_yaml(),
+                    "config": p.config,
                 })
                 resume.write(record_path(out, t.key), rec)
                 result.computed += 1

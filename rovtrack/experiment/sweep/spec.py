@@ -39,7 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from rovtrack.config import ConfigError, Scenario, format_errors, load_scenario, load_yaml, set_dotted
 from rovtrack.experiment.provenance import code_version
-from rovtrack.experiment.resume import run_key
+from rovtrack.experiment.resume import config_key
 
 _KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _MAX_PROBLEMS = 20
@@ -100,11 +100,13 @@ class SweepSpec(BaseModel):
 
 @dataclass(frozen=True)
 class Point:
-    """One run of a sweep: its grid values, resolved scenario and key."""
+    """One run of a sweep: its grid values, resolved scenario, key and the scenario's YAML
+    (``Scenario.to_yaml()``, made once: the key is its hash, the record stores it)."""
 
     params: dict[str, Any]
     scenario: Scenario
     key: str
+    config: str
 
     @property
     def label(self) -> str:
@@ -178,7 +180,8 @@ def plan(
                 )
                 problems.setdefault(f"{msg} [{where}]", []).append(label)
             continue
-        points.append(Point(params, scenario, run_key(scenario, code)))
+        config = scenario.to_yaml()
+        points.append(Point(params, scenario, config_key(config, code), config))
     if problems:
         out = [
             f"{msg} ({len(labels)} of {n_total} grid points; e.g. at {labels[0]})"
