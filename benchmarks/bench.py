@@ -736,9 +736,11 @@ def bench_throughput(rep: Report, n_runs: int, workers: int, rounds: int) -> Non
     target = (f"target >= {T_SCALE_2:g}x: {check(x >= T_SCALE_2)}; "
               if workers == 2 and n_runs >= 40 else "")  # the target's setting
     bad = f"; {n_error} points raised" if n_error else ""
+    pairs = ", ".join(f"{w['serial'] / w['runs']:.2f}/{c:.2f}" for w, c in zip(walls, ceilings, strict=True))
     rep.add(sec, f"{workers} workers: the same runs (pool start-up, records)",
             f"{rate('runs'):,.0f} runs/min", f"{x:.2f}x one process{span}",
-            f"{target}run_sweep, local executor, {start_method()} start; to the last record{bad}")
+            f"{target}run_sweep, local executor, {start_method()} start; to the last record{bad}; "
+            f"per round, speed-up / the machine's ceiling (last row): {pairs}")
     x, span = ratio("whole")
     rep.add(sec, f"{workers} workers: the whole sweep (+ tables, err_mean.png)",
             f"{rate('whole'):,.0f} runs/min", f"{x:.2f}x one process{span}",
