@@ -24,7 +24,6 @@ import tempfile
 import time
 import warnings
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,6 +51,8 @@ T_STEP_MEDIAN, T_STEP_P95 = 250e-6, 400e-6
 T_RUN = 0.25
 T_N100 = 5e-3
 DOMPC_RATIO = 30.0
+# target of issue 11: the Monte Carlo runs on 2 workers vs 1 process
+T_SCALE_2 = 1.6
 
 
 # --------------------------------------------------------------------------- helpers
@@ -641,50 +642,116 @@ def bench_dompc_one(rep: Report, steps: int, q_u: float, what: str) -> None:
 
 
 # --------------------------------------------------------------------------- 5. throughput
-def _one_run(seed: int) -> float:
-    with threadpool_limits(1):
-        t0 = time.perf_counter()
-        run(scenario(f"seed={seed}"))
-        return time.perf_counter() - t0
+def _spin(n: int = 3_000_000) -> int:
+    """Pure-Python CPU work (no memory traffic, no library): the machine's own scaling."""
+    acc = 0
+    for i in range(n):
+        acc += i * i
+    return acc
 
 
-def bench_throughput(rep: Report, n_runs: int, workers: int) -> None:
-    print(f"\n[5] throughput: {n_runs} Monte Carlo runs (400 steps each), {workers} workers")
-    sec = "throughput (Monte Carlo over seeds, 400-step spiral)"
+def _ceiling(workers: int) -> float:
+    """The speed-up ``workers`` processes get over one on the same CPU-bound work now: what
+    the cores give (other load, shared hardware threads), not rovtrack."""
+    import multiprocessing
+
     t0 = time.perf_counter()
-    for seed in range(max(2, n_runs // 4)):
-        _one_run(seed)
-    serial = (time.perf_counter() - t0) / max(2, n_runs // 4)
-    rep.add(sec, "1 process, in this process", f"{60 / serial:,.0f} runs/min")
-    how = "concurrent.futures.ProcessPoolExecutor"
-    try:
-        from rovtrack.experiment.executors import ExecutorKind
-        from rovtrack.experiment.sweep.engine import run_sweep
-        from rovtrack.experiment.sweep.spec import monte_carlo_plan
-    except ImportError:
-        run_sweep = None  # type: ignore[assignment]
-    wall = math.nan
-    if run_sweep is not None:
-        how = "rovtrack.experiment.sweep.engine.run_sweep, local executor"
-        try:
-            plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
-            with tempfile.TemporaryDirectory() as tmp:
-                t0 = time.perf_counter()
-                result = run_sweep(plan, tmp, ExecutorKind.local, workers=workers)
-                wall = time.perf_counter() - t0
-            if result.n_error:
-                raise RuntimeError(f"{result.n_error} points raised")
-        except Exception as exc:  # the sweep engine changed or failed: plain process pool
-            how = f"ProcessPoolExecutor (rovtrack.experiment.sweep failed: {type(exc).__name__}: {exc})"
-            wall = math.nan
-    if not math.isfinite(wall):
-        t0 = time.perf_counter()
-        with ProcessPoolExecutor(workers) as pool:
-            list(pool.map(_one_run, range(n_runs)))
-        wall = time.perf_counter() - t0
-    rate = n_runs / wall * 60
-    rep.add(sec, f"{workers} worker processes ({n_runs} runs, incl. start-up)", f"{rate:,.0f} runs/min",
-            f"{rate / (60 / serial):.2f}x one process", how)
+    for _ in range(workers):
+        _spin()
+    one = time.perf_counter() - t0
+    ps = [multiprocessing.get_context("fork").Process(target=_spin) for _ in range(workers)]
+    t0 = time.perf_counter()
+    for p in ps:
+        p.start()
+    for p in ps:
+        p.join()
+    return one / (time.perf_counter() - t0)
+
+
+def bench_throughput(rep: Report, n_runs: int, workers: int, rounds: int) -> None:
+    """The same ``n_runs`` points of a Monte Carlo over seeds, one process vs ``workers``,
+    ``rounds`` times interleaved (in the order 1 N s, s N 1, 1 N s, ...: machine load hits
+    all alike); rates are medians over the rounds, ratios medians of the per-round ratios."""
+    from rovtrack.experiment.executors import ExecutorKind, open_executor, start_method
+    from rovtrack.experiment.sweep import engine
+    from rovtrack.experiment.sweep.spec import monte_carlo_plan
+    from rovtrack.experiment.sweep.worker import PointTask, run_point
+
+    print(f"\n[5] throughput: {n_runs} Monte Carlo runs (400 steps each), 1 process vs {workers} "
+          f"workers, {rounds} rounds")
+    sec = "throughput (Monte Carlo over seeds, 400-step spiral)"
+    pc = time.perf_counter
+    plan = monte_carlo_plan(SPIRAL, list(range(n_runs)))
+    tasks = [PointTask(p.key, p.scenario) for p in plan.points]
+    n_error = 0
+
+    def serial() -> dict[str, float]:
+        with threadpool_limits(1):
+            t0 = pc()
+            for t in tasks:
+                run_point(t)
+            return {"serial": pc() - t0}
+
+    def sweep() -> dict[str, float]:
+        nonlocal n_error
+        done: list[float] = []
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = pc()
+            result = engine.run_sweep(plan, tmp, ExecutorKind.local, workers=workers,
+                                      on_point=lambda rec: done.append(pc()))
+            whole = pc() - t0
+        n_error += result.n_error
+        return {"runs": done[-1] - t0, "whole": whole}
+
+    def spawned() -> dict[str, float]:
+        t0 = pc()
+        with open_executor(ExecutorKind.local, workers, initializer=engine._INIT,
+                           method="spawn") as pool:
+            for _ in pool.imap_unordered(run_point, tasks):
+                pass
+        return {"spawn": pc() - t0}
+
+    walls: list[dict[str, float]] = []
+    ceilings = []
+    for r in range(rounds):
+        w: dict[str, float] = {}
+        for f in (serial, sweep, spawned) if r % 2 == 0 else (spawned, sweep, serial):
+            w |= f()
+        walls.append(w)
+        ceilings.append(_ceiling(workers))
+
+    def rate(k: str) -> float:
+        return n_runs / statistics.median(w[k] for w in walls) * 60
+
+    def ratio(k: str) -> tuple[float, str]:
+        rs = [w["serial"] / w[k] for w in walls]
+        span = f" (rounds: {min(rs):.2f}-{max(rs):.2f}x)" if len(rs) > 1 else ""
+        return statistics.median(rs), span
+
+    med = statistics.median(w["serial"] for w in walls)
+    rep.add(sec, f"1 process: the {n_runs} runs one after another", f"{rate('serial'):,.0f} runs/min",
+            "", f"rovtrack.experiment.sweep.worker.run_point in this process, 1 BLAS thread; "
+            f"median {med:.2f} s of {rounds} rounds")
+    x, span = ratio("runs")
+    target = (f"target >= {T_SCALE_2:g}x: {check(x >= T_SCALE_2)}; "
+              if workers == 2 and n_runs >= 40 else "")  # the target's setting
+    bad = f"; {n_error} points raised" if n_error else ""
+    pairs = ", ".join(f"{w['serial'] / w['runs']:.2f}/{c:.2f}" for w, c in zip(walls, ceilings, strict=True))
+    rep.add(sec, f"{workers} workers: the same runs (pool start-up, records)",
+            f"{rate('runs'):,.0f} runs/min", f"{x:.2f}x one process{span}",
+            f"{target}run_sweep, local executor, {start_method()} start; to the last record{bad}; "
+            f"per round, speed-up / the machine's ceiling (last row): {pairs}")
+    x, span = ratio("whole")
+    rep.add(sec, f"{workers} workers: the whole sweep (+ tables, err_mean.png)",
+            f"{rate('whole'):,.0f} runs/min", f"{x:.2f}x one process{span}",
+            "run_sweep as `rovtrack run --seeds` calls it")
+    x, span = ratio("spawn")
+    rep.add(sec, f"{workers} spawned workers: the same runs (start-up)", f"{rate('spawn'):,.0f} runs/min",
+            f"{x:.2f}x one process{span}", "the local executor with spawn instead of fork, no records")
+    span = f" (rounds: {min(ceilings):.2f}-{max(ceilings):.2f}x)" if rounds > 1 else ""
+    rep.add(sec, f"the machine: {workers} processes vs 1 on a pure-Python loop",
+            f"{statistics.median(ceilings):.2f}x", span.strip(" ()"),
+            "the cores' own scaling at the time (other load), after each round: the ceiling")
 
 
 # --------------------------------------------------------------------------- main
@@ -714,6 +781,10 @@ def machine() -> list[str]:
     ]
 
 
+#: the row groups, in the order they run (``--only``)
+GROUPS = ("step", "baseline", "run", "horizon", "dompc", "throughput")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
@@ -722,17 +793,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", metavar="COMMIT", default=None,
                     help=f"compare the control step with this commit's, side by side (default "
                          f"{BASELINE} when this is a git checkout holding it; 'none': skip)")
+    ap.add_argument("--only", metavar="GROUPS", default=",".join(GROUPS),
+                    help=f"run only these row groups, comma-separated (default: all of "
+                         f"{', '.join(GROUPS)})")
     args = ap.parse_args(argv)
     q = args.quick
+    only = set(args.only.split(","))
+    if not only <= set(GROUPS):
+        ap.error(f"--only: unknown group(s) {', '.join(sorted(only - set(GROUPS)))}; "
+                 f"groups: {', '.join(GROUPS)}")
     header = machine()
     print("rovtrack benchmarks\n" + "\n".join("  " + h for h in header))
     rep = Report()
-    bench_control_step(rep, repeats=2 if q else 5)
-    bench_before_after(rep, args.baseline, rounds=4 if q else 20)
-    bench_whole_run(rep, repeats=3 if q else 7)
-    bench_horizons(rep, steps=20 if q else 60)
-    bench_dompc(rep, steps=10 if q else 40)
-    bench_throughput(rep, n_runs=4 if q else 40, workers=args.workers)
+    if "step" in only:
+        bench_control_step(rep, repeats=2 if q else 5)
+    if "baseline" in only:
+        bench_before_after(rep, args.baseline, rounds=4 if q else 20)
+    if "run" in only:
+        bench_whole_run(rep, repeats=3 if q else 7)
+    if "horizon" in only:
+        bench_horizons(rep, steps=20 if q else 60)
+    if "dompc" in only:
+        bench_dompc(rep, steps=10 if q else 40)
+    if "throughput" in only:
+        bench_throughput(rep, n_runs=4 if q else 40, workers=args.workers, rounds=1 if q else 3)
     md = "\n".join(["- " + h for h in header]) + "\n\n" + rep.markdown() + "\n"
     print("\n" + md)
     if args.markdown:

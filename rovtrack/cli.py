@@ -11,13 +11,12 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-from rich.table import Table
 
 from rovtrack._version import __version__
+from rovtrack.cli_summaries import run_summary, sweep_summary
 from rovtrack.cli_support import (
     check_out_dir,
     console,
@@ -82,30 +81,37 @@ def run_cmd(
     seeds: Annotated[
         str | None,
         typer.Option(help="Monte Carlo: run these seeds (A:B = A..B-1, or a,b,c) in parallel; "
-                     "writes one metrics row per seed and summary.csv (mean, std, 95 % CI) "
+                     "writes one metrics row per seed and summary.csv (diverged and "
+                     "attitude-lost seeds counted apart; of the rest: mean with bootstrap "
+                     "95 % CI, median, IQR, worst seed) "
                      "(default folder: results/<config stem>_seeds/)"),
     ] = None,
     workers: Annotated[
         int | None, typer.Option(min=1, help="worker processes for --seeds (default: usable CPUs)")
     ] = None,
+    keep_logs: Annotated[
+        bool, typer.Option(help="with --seeds: also write every seed's log, OUT/runs/<point>/log.h5")
+    ] = False,
 ) -> None:
     """Run one scenario: writes log.h5 and metrics.csv, prints a summary.
 
     Interrupted (Ctrl-C, SIGTERM): writes the steps completed, marked interrupted; exit 130.
     """
     with interruptible():
-        _run(config, out, set_ or [], quiet, seeds, workers)
+        _run(config, out, set_ or [], quiet, seeds, workers, keep_logs)
 
 
 def _run(
     config: Path, out: Path | None, set_: list[str], quiet: bool, seeds: str | None,
-    workers: int | None,
+    workers: int | None, keep_logs: bool,
 ) -> None:
     from rovtrack.experiment.runner import RunInterrupted, run_to_dir
 
     if seeds is not None:
-        _monte_carlo(config, seeds, set_, out, workers, quiet)
+        _monte_carlo(config, seeds, set_ or [], out, workers, quiet, keep_logs)
         return
+    if keep_logs:
+        raise error("--keep-logs needs --seeds (a single run always writes its log.h5)")
     try:
         scenario = load_scenario(config, set_)
     except ConfigError as exc:
@@ -136,7 +142,7 @@ def _run(
     except OSError as exc:  # the folder was checked; e.g. the disk filled up during the run
         raise error(f"could not write the results to {out_dir}: {exc}", code=1) from None
     if not quiet:
-        _summary(result.metrics, result.log.qp_status, result.log.diverged_reason)
+        run_summary(result.metrics, result.log.qp_status, result.log.diverged_reason)
         console.print(f"wrote {result.log_path} and {result.metrics_path}")
 
 
@@ -192,32 +198,9 @@ def _run_labels(paths: list[Path], logs: list[SimLog]) -> list[str]:
     return names
 
 
-def _summary(m: dict[str, object], qp_status: np.ndarray, reason: str = "") -> None:
-    t = Table(title=f"{m['name']} (metrics for t >= {m['t_start']} s)")
-    t.add_column("metric")
-    t.add_column("value", justify="right")
-
-    def f(key: str, scale: float = 1.0, unit: str = "") -> None:
-        v = m[key]
-        t.add_row(key, f"{float(v) * scale:.4g} {unit}".strip())  # type: ignore[arg-type]
-
-    for key in ("err_mean", "err_rms", "rms_axis_mean", "err_max", "err_final"):
-        f(key, unit="m")
-    f("att_err_rms", unit="rad")
-    counts = np.bincount(qp_status.astype(int), minlength=3)
-    t.add_row("QP solved / max-iter / failed", f"{counts[0]} / {counts[1]} / {counts[2]}")
-    f("step_time_median", 1e6, "us")
-    f("step_time_p95", 1e6, "us")
-    div = "no" if not m["diverged"] else f"yes, at t = {m['diverged_time']} s: {reason}"
-    t.add_row("diverged", div)
-    console.print(t)
-
-
-# --- sweeps and Monte Carlo (rovtrack.experiment.sweep) ---------------------------------------------
-
-
 def _monte_carlo(
-    config: Path, seeds: str, set_: list[str], out: Path | None, workers: int | None, quiet: bool
+    config: Path, seeds: str, set_: list[str], out: Path | None, workers: int | None, quiet: bool,
+    keep_logs: bool,
 ) -> None:
     from rovtrack.experiment.sweep.engine import SweepInterrupted, run_sweep
     from rovtrack.experiment.sweep.spec import monte_carlo_plan, parse_seeds
@@ -229,11 +212,12 @@ def _monte_carlo(
     # beside, not inside, the single run's folder: its metrics.csv has one row per seed
     out_dir = check_out_dir(out if out is not None else Path("results") / f"{config.stem}_seeds")
     try:
-        result = run_sweep(plan, out_dir, workers=workers, console=None if quiet else err_console)
+        result = run_sweep(plan, out_dir, workers=workers, keep_logs=keep_logs,
+                           console=None if quiet else err_console)
     except SweepInterrupted as exc:
         raise _sweep_interrupted(exc) from None
     if not quiet:
-        _sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max", "diverged"))
+        sweep_summary(result, ("err_mean", "err_rms", "rms_axis_mean", "err_max"))
     raise typer.Exit(code=1 if result.n_error else 0)
 
 
@@ -293,7 +277,7 @@ def _sweep(
                           f"{type(exc).__name__}: {escape(str(exc))}", highlight=False)
         raise typer.Exit(code=1) from None
     if not quiet:
-        _sweep_summary(result, (MAIN_METRIC,))
+        sweep_summary(result, (MAIN_METRIC,))
     raise typer.Exit(code=1 if result.n_error else 0)
 
 
@@ -308,29 +292,6 @@ def _sweep_interrupted(exc: object) -> typer.Exit:
         f"interrupted: {r.computed} points computed now, {done} done in all; records kept in "
         f"{r.out_dir / 'points'}, wrote {tables}; re-run the same command to resume"
     )
-
-
-def _sweep_summary(result: object, names: tuple[str, ...]) -> None:
-    from rovtrack.experiment.sweep.engine import SweepResult
-
-    assert isinstance(result, SweepResult)
-    s = result.summary
-    s = s[s["metric"].isin(names)]
-    groups = [c for c in s.columns[: list(s.columns).index("metric")]]
-    if len(s) <= 40:
-        t = Table(title="summary over seeds (95 % CI of the mean, t-distribution)")
-        for c in [*groups, "metric", "n", "mean", "std", "95 % CI"]:
-            t.add_column(c, justify="right")
-        for _, r in s.iterrows():
-            ci = f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]"
-            t.add_row(*[str(r[g]) for g in groups], str(r["metric"]), str(r["n"]),
-                      f"{r['mean']:.4g}", f"{r['std']:.4g}", ci)
-        console.print(t)
-    console.print(
-        f"{result.n_points} points: {result.computed} computed, {result.skipped} already done; "
-        f"{result.n_ok} ok, {result.n_diverged} diverged, {result.n_error} raised"
-    )
-    console.print("wrote " + ", ".join(str(p) for p in result.files.values()))
 
 
 @app.command("reproduce")

@@ -37,16 +37,30 @@ def run_key(scenario: Scenario, code: str | None = None) -> str:
     :func:`~rovtrack.experiment.provenance.code_version`), the resolved scenario and the
     contents of its plug-in files (``kind: python`` targets given as ``FILE.py:Class``: an
     edited plug-in re-runs), 16 hex digits."""
-    code = code_version() if code is None else code
-    h = hashlib.sha256(f"{code}\n{scenario.to_yaml()}".encode())
+    return config_key(scenario.to_yaml(), code, plugin_sources(scenario))
+
+
+def plugin_sources(scenario: Scenario) -> bytes:
+    """The contents of the scenario's plug-in files (``kind: python`` with a ``FILE.py``)."""
+    out = b""
     for section in (scenario.controller, scenario.estimator):
         target = getattr(section, "target", None)
         module = target.rpartition(":")[0] if isinstance(target, str) else ""
         if module.endswith(".py"):
             try:
-                h.update(Path(module).read_bytes())
+                out += Path(module).read_bytes()
             except OSError:  # gone since validation: the run itself will say so
-                h.update(b"<unreadable>")
+                out += b"<unreadable>"
+    return out
+
+
+def config_key(config: str, code: str | None = None, sources: bytes = b"") -> str:
+    """:func:`run_key` of the scenario whose ``Scenario.to_yaml()`` is ``config`` and whose
+    plug-in files hold ``sources`` (for a caller that keeps the YAML anyway: dumping it costs
+    milliseconds)."""
+    code = code_version() if code is None else code
+    h = hashlib.sha256(f"{code}\n{config}".encode())
+    h.update(sources)
     return h.hexdigest()[:16]
 
 
