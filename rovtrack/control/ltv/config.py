@@ -8,7 +8,8 @@ from typing import Literal
 
 from pydantic import BaseModel, Field, ValidationInfo, field_validator
 
-from rovtrack._types import STRICT, Array, BoundVec6, NonNegVec6, PosVec6, StrictInt, arr
+from rovtrack._types import STRICT, Array, BoundVec6, NonNegVec6, PosVec6, StrictInt
+from rovtrack.control.mpc.common import check_increment_bounds, increment_bounds
 
 
 class Terminal(StrEnum):
@@ -137,17 +138,8 @@ class LtvMpcConfig(BaseModel):
     @field_validator("h_max")
     @classmethod
     def _check_bounds(cls, h_max: list[float], info: ValidationInfo) -> list[float]:
-        h_min = info.data.get("h_min")
-        lo = [-v for v in h_max] if h_min is None else h_min
-        if any(a >= b for a, b in zip(lo, h_max, strict=True)):
-            raise ValueError(
-                "must be > h_min element-wise" if h_min is not None
-                else "must be > 0 element-wise (h_min = -h_max when h_min is not given)"
-            )
-        return h_max
+        return check_increment_bounds(h_max, info.data.get("h_min"))
 
     def bounds(self) -> tuple[Array, Array]:
         """``(h_min, h_max)`` (6 each) [N, N m]."""
-        hi = arr(self.h_max)
-        lo = -hi if self.h_min is None else arr(self.h_min)
-        return lo, hi
+        return increment_bounds(self.h_min, self.h_max)

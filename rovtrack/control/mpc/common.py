@@ -41,6 +41,23 @@ class Formulation(StrEnum):
 AUTO_SPARSE_HORIZON = 60
 
 
+def check_increment_bounds(h_max: list[float], h_min: list[float] | None) -> list[float]:
+    """``h_max`` if every lower bound (``h_min``, or ``-h_max`` when absent) is below it."""
+    lo = [-v for v in h_max] if h_min is None else h_min
+    if any(a >= b for a, b in zip(lo, h_max, strict=True)):
+        raise ValueError(
+            "must be > h_min element-wise" if h_min is not None
+            else "must be > 0 element-wise (h_min = -h_max when h_min is not given)"
+        )
+    return h_max
+
+
+def increment_bounds(h_min: list[float] | None, h_max: list[float]) -> tuple[Array, Array]:
+    """``(lower, upper)`` increment bounds (6 each) [N, N m]; ``h_min`` defaults to ``-h_max``."""
+    hi = arr(h_max)
+    return (-hi if h_min is None else arr(h_min)), hi
+
+
 class MpcConfig(BaseModel):
     """Section 4's settings are the defaults (N = 10, Q_y = Q_u = I, the h bounds)."""
 
@@ -83,19 +100,10 @@ class MpcConfig(BaseModel):
     @field_validator("h_max")
     @classmethod
     def _check_bounds(cls, h_max: list[float], info: ValidationInfo) -> list[float]:
-        h_min = info.data.get("h_min")
-        lo = [-v for v in h_max] if h_min is None else h_min
-        if any(a >= b for a, b in zip(lo, h_max, strict=True)):
-            raise ValueError(
-                "must be > h_min element-wise" if h_min is not None
-                else "must be > 0 element-wise (h_min = -h_max when h_min is not given)"
-            )
-        return h_max
+        return check_increment_bounds(h_max, info.data.get("h_min"))
 
     def bounds(self) -> tuple[Array, Array]:
-        hi = arr(self.h_max)
-        lo = -hi if self.h_min is None else arr(self.h_min)
-        return lo, hi
+        return increment_bounds(self.h_min, self.h_max)
 
     def resolved_formulation(self) -> Formulation:
         """``condensed`` or ``sparse`` (``auto`` resolved by the horizon)."""
