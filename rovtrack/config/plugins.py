@@ -29,6 +29,18 @@ def _base_dir(info: ValidationInfo) -> Path:
     return Path(ctx.get("base_dir") or ".")
 
 
+def _class_of(target: str, info: ValidationInfo) -> type:
+    """:func:`load_class`, once per target and validation: the target and the options
+    validators share the imported class through the validation context (without one, each
+    imports it)."""
+    ctx = info.context if isinstance(info.context, dict) else None
+    cache: dict[str, type] = {} if ctx is None else ctx.setdefault("plugin_classes", {})
+    klass = cache.get(target)
+    if klass is None:
+        klass = cache[target] = load_class(target)
+    return klass
+
+
 def resolve_target(target: str, base_dir: Path) -> str:
     """``target`` with a file path made absolute (relative to ``base_dir``); checks its form."""
     module, sep, name = target.rpartition(":")
@@ -88,7 +100,7 @@ class PythonComponent(BaseModel):
     @classmethod
     def _check_target(cls, target: str, info: ValidationInfo) -> str:
         resolved = resolve_target(target, _base_dir(info))
-        klass = load_class(resolved)
+        klass = _class_of(resolved, info)
         missing = [m for m in cls.methods if not callable(getattr(klass, m, None))]
         if missing:
             raise ValueError(
@@ -103,7 +115,7 @@ class PythonComponent(BaseModel):
         target = info.data.get("target")
         if target is None:  # the target is invalid: reported on its own
             return options
-        klass = load_class(target)
+        klass = _class_of(target, info)
         try:
             inspect.signature(klass).bind(**options)
         except TypeError as exc:
