@@ -16,7 +16,7 @@ process loads it in milliseconds. Without a compiler the same function runs in C
 virtual machine, about 3x slower (a :class:`RuntimeWarning` says so).
 :meth:`ExactModel.rollout` evaluates N steps in one call (``mapaccum``): the nominal
 trajectory of a real-time-iteration MPC and every stage's Jacobians. The cache key is the
-source of the expression (:func:`_rhs`, :func:`_step_function`), the integrator and
+source of the expression (:func:`_rhs`, :func:`_step_functions`), the integrator and
 CasADi's version, the compiler flags (:data:`CFLAGS`) and, for ``-march=native``, the CPU's
 feature flags: a change of any of them builds a new library.
 """
@@ -109,7 +109,9 @@ def _rhs(x: Any, tau: Any, vc: Any, p: Any) -> Any:
     return ca.vertcat(xd, yd, zd, phid, thd, psid, *(f[i] / md[i] for i in range(6)))
 
 
-def _step_function(integrator: Integrator, substeps: int) -> ca.Function:
+def _step_functions(integrator: Integrator, substeps: int) -> tuple[ca.Function, ca.Function]:
+    """``rov_step (x, tau, vc, p) -> (x+, A, B, E)`` and ``rov_step_xu`` without ``E`` (the
+    rollout's: the controller holds the current, ~18 % fewer operations)."""
     x, tau, vc = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("vc", 3)
     p = ca.SX.sym("p", N_PARAMS)
     h = p[22]
@@ -124,7 +126,8 @@ def _step_function(integrator: Integrator, substeps: int) -> ca.Function:
         k4 = _rhs(xs + k3 * h, tau, vc, p)
         xs = xs + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     jac = [ca.densify(ca.jacobian(xs, v)) for v in (x, tau, vc)]
-    return ca.Function("rov_step", [x, tau, vc, p], [xs, *jac], {"cse": True})
+    return (ca.Function("rov_step", [x, tau, vc, p], [xs, *jac], {"cse": True}),
+            ca.Function("rov_step_xu", [x, tau, vc, p], [xs, *jac[:2]], {"cse": True}))
 
 
 @functools.cache
@@ -141,12 +144,12 @@ def _cpu() -> str:
 
 @functools.cache
 def next_state_function(integrator: Integrator, substeps: int) -> ca.Function:
-    """``(x, tau, v_c, p) -> x+``: the step of :func:`step_function` without its Jacobians,
+    """``(x, tau, v_c, p) -> x+``: the step of :func:`step_functions` without its Jacobians,
     as a CasADi SX function, for NLP solvers that differentiate it themselves (do-mpc,
     :mod:`rovtrack.control.dompc`); ``p`` from :func:`parameters`."""
     x, tau, vc = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("vc", 3)
     p = ca.SX.sym("p", N_PARAMS)
-    x_next = _step_function(integrator, substeps)(x, tau, vc, p)[0]
+    x_next = _step_functions(integrator, substeps)[0](x, tau, vc, p)[0]
     return ca.Function("rov_next", [x, tau, vc, p], [x_next])
 
 
@@ -154,8 +157,8 @@ def _cache_dir() -> Path:
     return Path(os.environ.get("ROVTRACK_CACHE") or Path.home() / ".cache" / "rovtrack")
 
 
-def _build(fn: ca.Function, lib: Path, cflags: tuple[str, ...] = CFLAGS) -> None:
-    """Generate C for ``fn`` and compile it into ``lib`` (atomically: parallel first uses
+def _build(fns: tuple[ca.Function, ...], lib: Path, cflags: tuple[str, ...] = CFLAGS) -> None:
+    """Generate C for ``fns`` (one library) and compile it into ``lib`` (atomically: parallel first uses
     each build, one rename wins)."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
@@ -163,7 +166,8 @@ def _build(fn: ca.Function, lib: Path, cflags: tuple[str, ...] = CFLAGS) -> None
     lib.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
         gen = ca.CodeGenerator("rov_step.c", {"with_header": False})
-        gen.add(fn)
+        for fn in fns:
+            gen.add(fn)
         gen.generate(tmp + os.sep)
         out = Path(tmp) / lib.name
         subprocess.run([cc, *cflags, "-shared", "-fPIC", str(Path(tmp) / "rov_step.c"), "-o", str(out)],
@@ -172,27 +176,27 @@ def _build(fn: ca.Function, lib: Path, cflags: tuple[str, ...] = CFLAGS) -> None
 
 
 @functools.cache
-def step_function(
+def step_functions(
     integrator: Integrator, substeps: int, cflags: tuple[str, ...] = CFLAGS,
-) -> ca.Function:
-    """The step of ``integrator`` with ``substeps`` sub-steps: the cached compiled library
-    (built with ``cflags`` on the first use), else CasADi's virtual machine."""
-    source = inspect.getsource(_rhs) + inspect.getsource(_step_function)
+) -> tuple[ca.Function, ca.Function]:
+    """:func:`_step_functions` of ``integrator`` with ``substeps`` sub-steps: the cached
+    compiled library (built with ``cflags`` on the first use), else CasADi's virtual machine."""
+    source = inspect.getsource(_rhs) + inspect.getsource(_step_functions)
     flags = " ".join(cflags) + (f" cpu={_cpu()}" if "-march=native" in cflags else "")
     key = hashlib.sha256(
         f"{integrator.value}|{substeps}|{ca.__version__}|{flags}|{source}".encode()
     ).hexdigest()[:16]
     lib = _cache_dir() / f"rov_step_{key}.so"
-    fn = None
+    fns = None
     try:
         if not lib.is_file():
-            fn = _step_function(integrator, substeps)
-            _build(fn, lib, cflags)
-        return ca.external("rov_step", str(lib))
+            fns = _step_functions(integrator, substeps)
+            _build(fns, lib, cflags)
+        return ca.external("rov_step", str(lib)), ca.external("rov_step_xu", str(lib))
     except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
         warnings.warn(f"rovtrack.model.exact: not compiled ({exc}); using CasADi's virtual "
                       "machine (slower)", RuntimeWarning, stacklevel=2)
-        return _step_function(integrator, substeps) if fn is None else fn
+        return _step_functions(integrator, substeps) if fns is None else fns
 
 
 def _fortran(rows: int, cols: int) -> Array:
@@ -217,7 +221,7 @@ class ExactModel:
         self.model = model
         self.dt = dt
         self.p = parameters(model, dt, substeps, form)
-        self._f = step_function(Integrator(integrator), int(substeps), tuple(cflags))
+        self._f, self._f_xu = step_functions(Integrator(integrator), int(substeps), tuple(cflags))
         # step(): argument and result buffers bound once (column-major, as CasADi's)
         self._x, self._tau, self._vc = np.zeros(12), np.zeros(6), np.zeros(3)
         self._xn = np.zeros(12)
@@ -251,12 +255,12 @@ class ExactModel:
         N = len(taus)
         entry = self._rollouts.get(N)
         if entry is None:
-            roll = self._f.mapaccum("rov_rollout", N, [0], [0])
+            roll = self._f_xu.mapaccum("rov_rollout", N, [0], [0])
             p = _fortran(N_PARAMS, N)
             p[...] = self.p[:, None]
             args: tuple[Array, ...] = (np.zeros(12), _fortran(6, N), _fortran(3, N), p)
             res: tuple[Array, ...] = (
-                _fortran(12, N), _fortran(12, 12 * N), _fortran(12, 6 * N), _fortran(12, 3 * N),
+                _fortran(12, N), _fortran(12, 12 * N), _fortran(12, 6 * N),
             )
             entry = self._rollouts[N] = (self._bind(roll, args, res), args, res)
         (_, evaluate), args, res = entry

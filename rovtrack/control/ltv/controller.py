@@ -143,6 +143,7 @@ class LtvMpc:
         self._xref = np.zeros((N, 12))
         self._taubar = np.zeros((N, 6))
         self._plan_buf = np.zeros((N, 6))  # the last plan tau_0..tau_{N-1}
+        self._dev = np.zeros((N, 6))  # its move from the nominal
         self._has_plan = False
         self.Pa: Array | None = None
         self._P_lin: tuple[Array, Array] | None = None  # (A, B) of the last DARE
@@ -152,10 +153,10 @@ class LtvMpc:
     # --- pieces of a step (public for the tests) ----------------------------------------
     def inertial_current(self, estimate: Estimate) -> Array:
         """``v_c = R(eta_hat) nu_c[:3]`` (3) [m/s]."""
-        phi, th, psi = (float(v) for v in estimate.x[3:6])
+        phi, th, psi = estimate.x[3:6].tolist()
         cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
         cpsi, spsi = math.cos(psi), math.sin(psi)
-        u, v, w = (float(c) for c in estimate.current[:3])
+        u, v, w = np.asarray(estimate.current)[:3].tolist()
         vc = self._vc
         vc[0] = cpsi * cth * u + (cpsi * sth * sphi - spsi * cphi) * v + (spsi * sphi + cpsi * cphi * sth) * w
         vc[1] = spsi * cth * u + (cpsi * cphi + sphi * sth * spsi) * v + (sth * spsi * cphi - cpsi * sphi) * w
@@ -236,19 +237,20 @@ class LtvMpc:
             H, status, it, tq = self.qp.solve(tau_prev, taubar)
             iters, qp_time, passes, failed = iters + it, qp_time + tq, passes + 1, failed + (status != 0)
             dropped += self.qp.rows_dropped
-            np.cumsum(H, axis=0, out=plan)
-            plan += tau_prev
-            moved = float(np.max(np.abs(plan - taubar)))
+            np.add.accumulate(H, axis=0, out=plan)  # tau_i = tau(k-1) + sum_{j<=i} h_j
+            np.add(plan, tau_prev, out=plan)
+            dev = np.subtract(plan, taubar, out=self._dev)
+            moved = float(np.maximum.reduce(np.abs(dev, out=dev), axis=None))
             taubar[...] = plan
             if moved <= cfg.sqp_tol:
                 break
         self._has_plan = True
         h = H[0].copy()
-        e_N = self.qp.e_free[-1] + (self.qp.Theta[-12:] @ H.reshape(-1))
+        p_N = self.qp.e_free[-1, :3] + self.qp.Theta[-12:-9] @ H.reshape(-1)  # position rows of e_N
         return Command(
             tau_prev + h,
             {"qp_status": status, "qp_iterations": iters, "qp_time": qp_time,
-             "pred_err_N": float(np.linalg.norm(e_N[:3])), "terminal_solved": float(solved),
+             "pred_err_N": math.hypot(*p_N.tolist()), "terminal_solved": float(solved),
              "sqp_passes": float(passes), "plan_change": moved, "failed_passes": float(failed),
              "rows_dropped": float(dropped)},
             h,
