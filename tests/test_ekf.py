@@ -277,3 +277,24 @@ def test_consistency_of_synthetic_logs(rng: np.random.Generator) -> None:
     assert one["nees_mean"] == pytest.approx(logs[1].estimator_info["nees"][60:].mean())
     none = consistency([SimLog.allocate(3)])
     assert math.isnan(none["nees_mean"]) and none["nees_n"] == 0
+
+
+@pytest.mark.parametrize("kind", ["ekf", "mhe"])
+def test_known_start_includes_the_initial_velocity(kind: str) -> None:
+    """``initial: initial`` starts from the whole known state (pose and ``initial.nu``): a vehicle
+    started on a 0.5 m/s line at 0.5 m/s, tracked by ltv_mpc from clean measurements, tracks as
+    with the true state (before the fix the prior velocity was 0, the controller braked the
+    vehicle to 0.07 m/s and err_max was 2.1 m)."""
+    sets = ["trajectory={kind: line, start: [0, 0, 2], direction: [1, 0, 0], speed: 0.5}",
+            "initial.eta=[0, 0, 2, 0, 0, 0]", "initial.nu=[0.5, 0, 0, 0, 0, 0]", "sim.duration=20"]
+    root = ROOT / "configs" / "improved"
+    s = load_scenario(root / "spiral_none_clean.yaml", [*sets, f"estimator.kind={kind}"])
+    est = build_estimator(s)
+    first = est.reset(build(s).setup, np.array([0, 0, 2, 0, 0, 0], dtype=float))
+    assert first.x[6] == pytest.approx(0.5, abs=1e-6)
+    ideal = rovtrack.simulate(load_scenario(root / "spiral_none_clean.yaml", [*sets, "estimator.kind=ideal"]))
+    log = rovtrack.simulate(s)
+    e = rovtrack.metrics.compute(log, 0.0)["err_max"]
+    e_ideal = rovtrack.metrics.compute(ideal, 0.0)["err_max"]
+    assert e_ideal < 0.05
+    assert e < 2.0 * e_ideal

@@ -109,9 +109,10 @@ class EkfConfig(BaseModel):
     )
     initial: Literal["initial", "measurement"] = Field(
         default="initial",
-        description="prior of the first estimate: 'initial' the scenario's known start pose "
-        "(the paper's filter), updated with y(0); 'measurement' the pose y(0) with covariance "
-        "R (y(0) used once); velocity and current start at 0 either way",
+        description="prior of the first estimate: 'initial' the scenario's known start, pose "
+        "and velocity (initial.eta, initial.nu), updated with y(0); 'measurement' the pose "
+        "y(0) with covariance R (y(0) used once) and zero velocity; the current starts at 0 "
+        "either way",
     )
 
     def measurement_covariance(self, F: Array) -> Array:
@@ -250,9 +251,9 @@ class Prior:
     @classmethod
     def of(cls, cfg: EkfConfig, F: Array, setup: Setup, y0: Array, model: StepModel | None,
            pose_var_scale: float) -> Prior:
-        """``model``: the plant's exact step unless injected; ``R`` from ``cfg`` and ``F``; the
-        pose of ``z0`` the known start, or with ``cfg.initial == "measurement"`` ``y0`` with
-        pose variances ``pose_var_scale * R``."""
+        """``model``: the plant's exact step unless injected; ``R`` from ``cfg`` and ``F``;
+        ``z0[:12]`` the known start ``setup.x0`` (pose and velocity), or with ``cfg.initial ==
+        "measurement"`` the pose ``y0`` with variances ``pose_var_scale * R`` and zero velocity."""
         if model is None:
             model = ExactModel(setup.vehicle, setup.dt, setup.integrator, setup.substeps, setup.dynamics)
         R = cfg.measurement_covariance(F)
@@ -262,8 +263,8 @@ class Prior:
         if cfg.initial == "measurement":
             z0[:6] = np.asarray(y0, dtype=np.float64)
             P0[:6, :6] = np.diag(R) * pose_var_scale
-        else:
-            z0[:6] = setup.x0[:6]
+        else:  # the known start: a vehicle that starts moving is known to (initial.nu)
+            z0[:12] = setup.x0[:12]
         return cls(model, R, a_c, m_c, z0, P0)
 
 
