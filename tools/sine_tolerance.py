@@ -21,7 +21,8 @@ import numpy as np
 
 class FilterError:
     """An oracle: the truth plus ``scale`` times an error drawn from the best filter's posterior
-    covariance ``P_k`` along the reference (:func:`rovtrack.study.sine_mode.mode_series`, all 12
+    covariance ``P_k`` along the reference with the run's drawn current (:func:`drawn_current`,
+    :func:`rovtrack.study.sine_mode.mode_series`; the filter knows that current), all 12
     states, correlated as the filter's are), Gauss-Markov in time with correlation ``tau_c`` [s]."""
 
     oracle = True
@@ -53,6 +54,13 @@ class FilterError:
         return Estimate(x, np.array(self._truth.current_body))
 
 
+def drawn_current(s: Any) -> Any:
+    """The inertial current (3) [m/s] the loop draws for this scenario and seed at t = 0 (the stream
+    of :func:`rovtrack.sim.loop.build`): zero without a current, the seed's draw for ``random``."""
+    current_ss, _ = np.random.SeedSequence(s.seed).spawn(2)
+    return s.current.series(1, s.sim.dt, np.random.default_rng(current_ss))[0, :3]
+
+
 def one_run(config: str, overrides: list[str], sigma: float, seed: int, tau_c: float,
             filter_cov: bool = False) -> dict[str, Any]:
     import rovtrack
@@ -61,8 +69,8 @@ def one_run(config: str, overrides: list[str], sigma: float, seed: int, tau_c: f
 
     s = rovtrack.load_scenario(config, overrides=[*overrides, f"seed={seed}"])
     est: Any = PerturbedTruth(sigma, seed=s.seed, tau_c=tau_c)
-    if filter_cov:  # sigma: the scale of the best filter's error
-        est = FilterError(mode_series(s).P, sigma, s.seed, tau_c)
+    if filter_cov:  # sigma: the scale of the best filter's error, along the reference with this run's current
+        est = FilterError(mode_series(s, drawn_current(s)).P, sigma, s.seed, tau_c)
     log = rovtrack.simulate(s, estimator=est)
     m = rovtrack.metrics.compute(log, t_start=30.0)
     return {"sigma": sigma, "seed": seed, **{k: m[k] for k in ("err_mean", "diverged", "attitude_lost")}}
@@ -72,16 +80,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("config")
     ap.add_argument("--sigmas", default="0,0.005,0.01,0.02,0.05")
-    ap.add_argument("--seeds", default="100:120")
+    ap.add_argument("--seeds", default="100:120", help="A:B (A..B-1) or a,b,c")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--tau-c", type=float, default=0.0, help="correlation time of the noise [s] (0: white)")
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     ap.add_argument("--filter-cov", action="store_true",
                     help="error on every state from the best filter's covariance times s (the --sigmas)")
     a = ap.parse_args()
-    lo, hi = (int(v) for v in a.seeds.split(":"))
+    if ":" in a.seeds:
+        lo, hi = (int(v) for v in a.seeds.split(":"))
+        seeds = list(range(lo, hi))
+    else:
+        seeds = [int(v) for v in a.seeds.split(",")]
     sigmas = [float(v) for v in a.sigmas.split(",")]
-    jobs = [(a.config, a.overrides, sg, sd, a.tau_c, a.filter_cov) for sg in sigmas for sd in range(lo, hi)]
+    jobs = [(a.config, a.overrides, sg, sd, a.tau_c, a.filter_cov) for sg in sigmas for sd in seeds]
     with ProcessPoolExecutor(a.workers) as ex:
         rows = list(ex.map(one_run, *zip(*jobs, strict=True)))
     print(f"{a.config} {' '.join(a.overrides)}, seeds {a.seeds}, tau_c {a.tau_c} s, "
