@@ -13,8 +13,11 @@
 # flow of ~1 m/s makes the Munk roll/pitch mode of the literal plant (R = 0) unstable at 0.3-0.4 1/s (a vertical
 # flow does not), and the attitude then stays 0.07-0.09 rad uncertain even for the best filter. With window 10 seed
 # 519 tracked to 0.19 m and tuning seed 44 lost the attitude; window 20 (10 s, about 3 time constants of that
-# mode: the estimator is then at 1.05-1.2x its causal bound there) and a 10x heavier position weight (1e7: hold the
-# estimate on the reference against the larger estimate corrections) give 0.157 m on 519 and hold seed 44 (0.155 m).
+# mode: the estimator is then at 1.05-1.2x its causal bound there), a 10x heavier position weight (1e7: hold the
+# estimate on the reference against the larger estimate corrections) and a 10x heavier angular-rate weight (1e7: the
+# same positions, smaller attitude excursions) hold seed 44 (0.155 m, att_err_max 0.57 rad). Not tuned on: seeds
+# 100-119 0.083 m mean, worst 0.125 m; 3000-3019 0.078 m, worst 0.114 m; 500-519 0.078 m, worst 0.164 m (519, was
+# 0.19 m); none diverged or lost the attitude.
 # Tuned on seeds 26, 44, 98, 2163 (horizontal currents 0.84-1.04 m/s) and checked on 8 more of seeds 0-99 and
 # 2000-2199; the no- and constant-current files keep window 10 and 1e6 (no unstable mode; neutral there).
 extends: ../spiral_random.yaml
@@ -26,14 +29,14 @@ provenance:
     controller.kind mpc -> ltv_mpc (exact RK4 prediction, RTI linearisation, pose and velocity cost, Riccati
     terminal cost, feed-forward), h_max [300,300,300,150,150,150] -> [1500,1500,1500,750,750,750] (5x the
     paper's), position weight 1e7 (the other files 1e6), roll and pitch weight 1e6 (clean files 1e7), angular-rate
-    weight 1e6 (clean files 1e5), no attitude_limit (clean files 0.3 rad); estimator eskf -> mhe (moving-horizon
+    weight 1e7 (the other noisy files 1e6, clean files 1e5), no attitude_limit (clean files 0.3 rad); estimator eskf -> mhe (moving-horizon
     estimation on the plant's exact step, window 20 (its default 10), 1 Gauss-Newton iteration, known start P0 1e-6,
     R = diag(F^2) from noise.F; docs/mhe.md); mpc.noise_in_cost (the paper MPC's oracle term) unused.
 controller:
   kind: ltv_mpc
   horizon: 10                                            # [steps], 5 s
   Q_pose: [1.0e+7, 1.0e+7, 1.0e+7, 1.0e+6, 1.0e+6, 1.0e+7]  # [1/m^2, 1/rad^2]; position 1e7 (other noisy files 1e6); clean files: 1e7 on roll and pitch
-  Q_vel: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+6, 1.0e+6, 1.0e+6]   # [1/(m/s)^2, 1/(rad/s)^2]; clean files: 1e5 on the rates
+  Q_vel: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+7, 1.0e+7, 1.0e+7]   # [1/(m/s)^2, 1/(rad/s)^2]; rates 1e7 (other noisy files 1e6, clean 1e5)
   R_h: [1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2, 1.0e-2]     # [1/N^2, 1/(N m)^2], on h - (tau_ff increment)
   terminal: riccati
   terminal_R_scale: 100                                  # the DARE's input weight: 100 R_h = 1
