@@ -42,7 +42,6 @@ from pydantic import Field
 from scipy.linalg.lapack import dposv
 
 from rovtrack._types import Array, NonNegVec3, NonNegVec6
-from rovtrack.estimation.adapt import NisAdaptation, NisAdaptConfig
 from rovtrack.estimation.base import Estimate
 from rovtrack.estimation.ekf import EkfConfig, PosVec15, Prior, StepModel
 from rovtrack.model.setup import Setup
@@ -83,11 +82,6 @@ class MheConfig(EkfConfig):
         default=1, ge=1, le=20,
         description="Gauss-Newton iterations per control step [-] (each one rollout of the window)",
     )
-    adapt: NisAdaptConfig = Field(
-        default_factory=NisAdaptConfig,
-        description="innovation-based adaptation of the arrival cost (docs/mhe.md, 'Adaptation'): a "
-        "chi-square test on the NIS; off by default",
-    )
 
 
 def _spd_inverse(M: Array, out: Array) -> bool:
@@ -116,13 +110,11 @@ class Mhe:
         Prior of ``z(t_0)`` before ``y(0)`` (15, 15x15; ``P0`` positive definite).
     window, iterations
         ``W`` [steps] and the Gauss-Newton iterations per step.
-    adapt
-        The NIS test and arrival-cost inflation (None: off, the estimator above exactly).
     """
 
     def __init__(
         self, model: StepModel, R: Array, Q: Array, a_c: Array, m_c: Array, z0: Array,
-        P0: Array, window: int, iterations: int, adapt: NisAdaptation | None = None,
+        P0: Array, window: int, iterations: int,
     ) -> None:
         W = int(window)
         self.model, self.W, self.iterations = model, W, int(iterations)
@@ -136,9 +128,6 @@ class Mhe:
         if not _spd_inverse(np.asarray(P0, dtype=np.float64), self.P_bar_inv):
             raise ValueError("P0 must be symmetric positive definite")
         self.s = self.s_bar.copy()
-        self.adapt = adapt
-        self.nis = math.nan  # NIS of y(k) against its one-step prediction (only with adapt)
-        self.adapted = 0.0  # 1.0 at a step where the test fired
         # the window: y_i..y_k (n of them) and tau_i..tau_{k-1}
         self._y = np.zeros((W + 1, 6))
         self._tau = np.zeros((W + 1, 6))  # one spare row: tau_{k-1} arrives before the shift
@@ -236,45 +225,18 @@ class Mhe:
         if y is not None:
             self._y[self.n] = y
         self.n += 1
-        if self.adapt is None:
-            self._solve()
-            return
-        P_prev = self.P.copy()  # the estimate's covariance at k-1
-        self._solve(P_prev)
-        self.adapted = 0.0
-        if self.adapt.fires(self.nis):  # overconfident: widen the arrival cost and refit
-            self.adapted = 1.0
-            self.adapt.inflate(self.P_bar_inv)
-            self._solve()
-
-    def _nis(self, e_last: Array, P_prev: Array) -> None:
-        """``nis <- r^T (H P^- H^T + R)^-1 r``, ``r`` the newest residual of the first rollout
-        (``y(k)`` against ``f(z(k-1))``), ``P^- = F P(k-1) F^T + Q`` (``F`` the rollout's last
-        Jacobian); NaN without ``y(k)``, at k = 0 or after a failure."""
-        if self.n < 2 or not self._measured[self.n - 1] or not np.all(np.isfinite(P_prev)):
-            self.nis = math.nan
-            return
-        F = self._F
-        S = (F[:6] @ P_prev @ F[:6].T)
-        S.flat[::7] += self.Q[:6] + 1.0 / self.Rinv
-        r = e_last / self._Rsqrt
-        try:
-            self.nis = float(r @ np.linalg.solve(S, r))
-        except np.linalg.LinAlgError:
-            self.nis = math.nan
+        self._solve()
 
     def _fail(self) -> None:
         self.z[:] = math.nan
         self.P[...] = math.nan
         self.gn_step = self.cost = math.nan
 
-    def _solve(self, P_prev: Array | None = None) -> None:
-        """``iterations`` Gauss-Newton steps; with ``P_prev`` (the covariance at k-1) also the
-        NIS of ``y(k)`` against its prediction from the warm start (first rollout)."""
+    def _solve(self) -> None:
         n, s, Rs = self.n, self.s, self._Rsqrt
         Sens, Sn, H, g, zj, zp, ds = self._Sens, self._Sn, self._Hgn, self._g, self._zj, self._zp, self._ds
         Jn, en = self._J[: 6 * n], self._e[: 6 * n]  # stacked R^-1/2 H S_j and R^-1/2 (y_j - H z_j)
-        for it in range(self.iterations):
+        for _ in range(self.iterations):
             zj[:] = s
             Sens[...] = self._eye
             for j in range(n):
@@ -291,8 +253,6 @@ class Mhe:
                     F = self._propagate(zp, self._tau[j], zj)
                     np.matmul(F, Sens, out=Sn)
                     Sens, Sn = Sn, Sens
-            if it == 0 and P_prev is not None:
-                self._nis(en[6 * n - 6 :], P_prev)
             # normal equations: H = P_bar^-1 + J^T J, g = P_bar^-1 (s - s_bar) - J^T e
             np.subtract(s, self.s_bar, out=zp)
             np.matmul(Jn.T, Jn, out=H)
@@ -333,9 +293,8 @@ class MheEstimator:
         self._vehicle = setup.vehicle
         # initial: measurement: an uninformative pose prior (1e6 R) updated with y(0)
         p = Prior.of(cfg, self.F, setup, y0, self._model, pose_var_scale=1e6)
-        adapt = NisAdaptation(cfg.adapt) if cfg.adapt.alpha > 0 else None
         self.mhe = Mhe(p.model, p.R, cfg.process_covariance(setup.dt), p.a_c, p.m_c, p.z0, p.P0,
-                       cfg.window, cfg.iterations, adapt)
+                       cfg.window, cfg.iterations)
         self.mhe.push(np.asarray(y0, dtype=np.float64), None)
         return self._estimate()
 
@@ -347,7 +306,5 @@ class MheEstimator:
 
     def _estimate(self) -> Estimate:
         m = self.mhe
-        info = {"gn_step": m.gn_step, "cost": m.cost}
-        if m.adapt is not None:
-            info.update(nis=m.nis, adapted=m.adapted)
-        return Estimate(m.z[:12].copy(), self._vehicle.nu_c_body(m.z[:6], m.z[12:]), m.P.copy(), info)
+        return Estimate(m.z[:12].copy(), self._vehicle.nu_c_body(m.z[:6], m.z[12:]), m.P.copy(),
+                        {"gn_step": m.gn_step, "cost": m.cost})
