@@ -51,7 +51,7 @@ from rovtrack.control.ltv.controller import augmented_dare
 from rovtrack.control.ltv.reference import ReferenceTable
 from rovtrack.control.mpc.common import check_increment_bounds, increment_bounds
 from rovtrack.estimation.base import Estimate
-from rovtrack.model.exact import ExactModel, next_state_function, parameters
+from rovtrack.model.exact import ExactModel, next_state_function, parameters, rhs_function
 from rovtrack.model.kinematics import Rzyx
 from rovtrack.model.setup import Setup
 
@@ -63,6 +63,17 @@ class DompcModel(StrEnum):
 
     #: the plant's own step (RK4 / Euler with its sub-steps) as a do-mpc discrete model
     discrete = "discrete"
+    #: the plant's continuous right-hand side (:func:`rovtrack.model.exact.rhs`) as a do-mpc
+    #: continuous model, discretised by do-mpc's orthogonal collocation (Radau or Legendre
+    #: points, ``collocation_deg``, ``collocation_ni`` finite elements per control interval)
+    collocation = "collocation"
+
+
+class CollocationPoints(StrEnum):
+    """do-mpc's ``collocation_type`` (``controller.collocation_type``)."""
+
+    radau = "radau"
+    legendre = "legendre"
 
 
 class DompcConfig(BaseModel):
@@ -73,7 +84,20 @@ class DompcConfig(BaseModel):
     model: DompcModel = Field(
         default=DompcModel.discrete,
         description="prediction model: discrete (the plant's own RK4/Euler step, do-mpc "
-        "discrete model)",
+        "discrete model) | collocation (the plant's continuous right-hand side, do-mpc's "
+        "orthogonal collocation on it)",
+    )
+    collocation_type: CollocationPoints = Field(
+        default=CollocationPoints.radau,
+        description="model collocation: the collocation points, radau | legendre [-]",
+    )
+    collocation_deg: StrictInt = Field(
+        default=3, ge=1, le=5,
+        description="model collocation: degree of the collocation polynomial on each finite element [-]",
+    )
+    collocation_ni: StrictInt = Field(
+        default=1, ge=1, le=10,
+        description="model collocation: finite elements per control interval dt [-]",
     )
     horizon: StrictInt = Field(default=10, ge=1, le=200, description="prediction horizon N [steps]")
     Q_pose: NonNegVec6 = Field(
@@ -168,6 +192,28 @@ _STATUS = {"Solve_Succeeded": (0, 1.0), "Solved_To_Acceptable_Level": (0, 2.0),
            "Maximum_Iterations_Exceeded": (1, 0.0)}
 
 
+def _increments_and_terminal(mpc: Any, N: int, r_h: Array, lo: Array, hi: Array) -> None:
+    """The terms of the collocation NLP that involve the previous force (do-mpc's model terms
+    see one interval): ``h_i = tau_i - tau_i-1`` (``tau_-1`` = do-mpc's ``u_prev``, the
+    applied force), ``lo <= h_i <= hi``, ``R_h |h_i - dff_i|^2`` and the terminal cost
+    ``|[x_N - x_ref,N; tau_N-1 - ff_N-1]|^2_Pa``: the discrete model's cost term by term."""
+    import casadi as ca
+
+    ox, op = mpc.opt_x, mpc.opt_p  # do-mpc's default scaling 1: scaled = unscaled
+    obj, cons, tau_prev = mpc.nlp_obj, [], op["_u_prev"]
+    for i in range(N):
+        tau = ox["_u", i, 0]
+        h = tau - tau_prev
+        cons.append(h)
+        obj += ca.sum1(ca.DM(r_h) * (h - op["_tvp", i, "dff"]) ** 2)
+        tau_prev = tau
+    z = ca.vertcat(ox["_x", N, 0, -1] - op["_tvp", N, "x_ref"], tau_prev - op["_tvp", N, "ff"])
+    mpc.nlp_obj = obj + ca.bilin(op["_tvp", N, "Pa"], z, z)
+    mpc.nlp_cons.append(ca.vertcat(*cons))
+    mpc.nlp_cons_lb.append(np.tile(lo, N))
+    mpc.nlp_cons_ub.append(np.tile(hi, N))
+
+
 class DompcMpc:
     """do-mpc's MPC as a :class:`~rovtrack.control.base.Controller` (module docstring)."""
 
@@ -192,38 +238,51 @@ class DompcMpc:
         self.Pa: Array = np.diag(np.concatenate([self._qx, np.zeros(6)]))
         self._since = 0
         p = ca.DM(parameters(setup.vehicle, setup.dt, setup.substeps, setup.dynamics))
-        F = next_state_function(setup.integrator, setup.substeps)
+        collocation = cfg.model is DompcModel.collocation
         with quiet():
-            model = do_mpc.model.Model("discrete")
+            model = do_mpc.model.Model("continuous" if collocation else "discrete")
             x = model.set_variable("_x", "x", (12, 1))
-            tp = model.set_variable("_x", "tau_prev", (6, 1))
-            h = model.set_variable("_u", "h", (6, 1))
+            if collocation:  # input: the force held over the interval (the plant's zero-order hold)
+                tau = model.set_variable("_u", "tau", (6, 1))
+            else:  # input: the increment h on the state tau_prev (eq 41)
+                tp = model.set_variable("_x", "tau_prev", (6, 1))
+                h = model.set_variable("_u", "h", (6, 1))
             xr = model.set_variable("_tvp", "x_ref", (12, 1))
             dff = model.set_variable("_tvp", "dff", (6, 1))
             ff = model.set_variable("_tvp", "ff", (6, 1))
             vc = model.set_variable("_tvp", "v_c", (3, 1))
             Pa = model.set_variable("_tvp", "Pa", (18, 18))
-            model.set_rhs("x", F(x, tp + h, vc, p))
-            model.set_rhs("tau_prev", tp + h)
+            if collocation:
+                model.set_rhs("x", rhs_function()(x, tau, vc, p))
+            else:
+                model.set_rhs("x", next_state_function(setup.integrator, setup.substeps)(x, tp + h, vc, p))
+                model.set_rhs("tau_prev", tp + h)
             model.setup()
             mpc = do_mpc.controller.MPC(model)
             mpc.settings.n_horizon = N
             mpc.settings.t_step = setup.dt
             mpc.settings.store_full_solution = False
+            if collocation:
+                mpc.settings.state_discretization = "collocation"
+                mpc.settings.collocation_type = cfg.collocation_type.value
+                mpc.settings.collocation_deg = cfg.collocation_deg
+                mpc.settings.collocation_ni = cfg.collocation_ni
             mpc.settings.nlpsol_opts = {
                 "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0,
                 "ipopt.max_iter": cfg.max_iter, "ipopt.tol": cfg.tol, "record_time": True,
                 **(_WARM_START if cfg.warm_start else {}),
             }
             mpc.settings.supress_ipopt_output()
-            e = x - xr
-            lterm = ca.sum1(ca.DM(self._qx) * e**2) + ca.sum1(ca.DM(self._rh) * (h - dff) ** 2)
-            z = ca.vertcat(x - xr, tp - ff)
-            mterm = ca.bilin(Pa, z, z)
-            mpc.set_objective(mterm=mterm, lterm=lterm)
+            lterm = ca.sum1(ca.DM(self._qx) * (x - xr) ** 2)
             lo, hi = cfg.bounds()
-            mpc.bounds["lower", "_u", "h"] = lo
-            mpc.bounds["upper", "_u", "h"] = hi
+            if collocation:  # the increment terms and the terminal cost: added to the NLP below
+                mpc.set_objective(mterm=ca.DM(0.0), lterm=lterm)
+            else:
+                lterm += ca.sum1(ca.DM(self._rh) * (h - dff) ** 2)
+                z = ca.vertcat(x - xr, tp - ff)
+                mpc.set_objective(mterm=ca.bilin(Pa, z, z), lterm=lterm)
+                mpc.bounds["lower", "_u", "h"] = lo
+                mpc.bounds["upper", "_u", "h"] = hi
             if cfg.attitude_limit is not None:
                 lim = cfg.attitude_limit
                 mpc.set_nl_cons("att_hi", x[3:5], ub=lim, soft_constraint=True,
@@ -232,7 +291,13 @@ class DompcMpc:
                                 penalty_term_cons=cfg.attitude_penalty)
             self._tvp = mpc.get_tvp_template()
             mpc.set_tvp_fun(lambda t_now: self._tvp)
-            mpc.setup()
+            if collocation:
+                mpc.prepare_nlp()
+                _increments_and_terminal(mpc, N, self._rh, lo, hi)
+                mpc.create_nlp()
+            else:
+                mpc.setup()
+        self._collocation = collocation
         self.mpc = mpc
         self._first = True
 
@@ -278,13 +343,16 @@ class DompcMpc:
             tvp["_tvp", i, "ff"] = ff[min(i, N)]
             tvp["_tvp", i, "v_c"] = vc
             tvp["_tvp", i, "Pa"] = self.Pa
-        z0 = np.concatenate([x0, tau_prev])[:, None]
         mpc = self.mpc
+        z0 = x0[:, None] if self._collocation else np.concatenate([x0, tau_prev])[:, None]
+        if self._collocation:
+            mpc.u0 = tau_prev[:, None]  # u_prev of the first increment
         if self._first:
             mpc.x0 = z0  # the first guess: the state held at the estimate, h = 0
             mpc.set_initial_guess()
             self._first = False
-        h = np.asarray(mpc.make_step(z0), dtype=np.float64).ravel()
+        u = np.asarray(mpc.make_step(z0), dtype=np.float64).ravel()
+        h = u - tau_prev if self._collocation else u
         stats: dict[str, Any] = mpc.solver_stats
         status, ret = _STATUS.get(str(stats.get("return_status")), (2, 0.0))
         lo, hi = self.cfg.bounds()

@@ -140,6 +140,16 @@ def _cpu() -> str:
 
 
 @functools.cache
+def rhs_function() -> ca.Function:
+    """``(x, tau, v_c, p) -> x_dot = [J(eta) nu; nu_dot]`` (:func:`_rhs`, eqs 1-5): the plant's
+    continuous right-hand side as a CasADi SX function, for a solver that discretises it
+    itself (do-mpc's collocation, :mod:`rovtrack.control.dompc`); ``p`` from :func:`parameters`."""
+    x, tau, vc = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("vc", 3)
+    p = ca.SX.sym("p", N_PARAMS)
+    return ca.Function("rov_rhs", [x, tau, vc, p], [_rhs(x, tau, vc, p)])
+
+
+@functools.cache
 def next_state_function(integrator: Integrator, substeps: int) -> ca.Function:
     """``(x, tau, v_c, p) -> x+``: the step of :func:`step_function` without its Jacobians,
     as a CasADi SX function, for NLP solvers that differentiate it themselves (do-mpc,
