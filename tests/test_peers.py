@@ -296,3 +296,39 @@ def test_dompc_closed_loop_runs_logs_and_is_quiet(tmp_path: Path, capfd: pytest.
     np.testing.assert_array_equal(log.controller_info["ipopt_return"] > 0, True)
     lo, hi = s.controller.bounds()  # type: ignore[union-attr]
     assert np.all(log.h <= hi + 1e-9) and np.all(log.h >= lo - 1e-9)
+
+
+def test_dompc_collocation_first_move_equals_the_rk4_model() -> None:
+    """do-mpc's orthogonal collocation on the continuous right-hand side and the plant's RK4
+    step (two discretisations of eqs 1-5) give the same first increment, X, Y and N at their
+    bounds, to the order of their discretisation errors: closer with the higher degree
+    (deg 3 with 2 finite elements: 2.3e-5 of the move, the RK4 step's own error)."""
+    pytest.importorskip("do_mpc")
+    from rovtrack.control.dompc import DompcConfig, DompcModel, DompcMpc
+
+    s = load_scenario(IMPROVED / "spiral_none_clean.yaml", overrides=["controller.attitude_limit=null"])
+    loop = build(s)
+    k, N, h_max = 40, 6, 300.0
+    base = s.controller.model_dump(include={"Q_pose", "Q_vel", "R_h", "terminal_R_scale"})
+    base |= {"horizon": N, "h_max": [h_max] * 6, "tol": 1e-12}
+    t = k * s.sim.dt
+    table = ReferenceTable(loop.setup.trajectory, loop.setup.vehicle, s.sim.dt, loop.setup.dynamics,
+                           k + N + 3, N + 2)
+    x_ref = loop.setup.trajectory.pose(np.array([t]))[0]
+    nu_ref = table.pose_velocity(t)[6:]
+    x = np.r_[x_ref + np.r_[0.2, -0.1, 0.1, 0.02, -0.02, 0.03], nu_ref + np.r_[0.03, -0.02, 0.01, 0, 0.01, 0]]
+    est = Estimate(x, np.r_[0.1, -0.05, 0.0, 0, 0, 0])
+    tau_prev = table.feedforward(k, np.zeros(3))[0].copy()
+    hs = {}
+    for name, kw in (("rk4", {}), ("deg2", {"model": DompcModel.collocation, "collocation_deg": 2}),
+                     ("deg3", {"model": DompcModel.collocation, "collocation_deg": 3})):
+        c = DompcMpc(DompcConfig(**base, **kw))
+        c.reset(loop.setup)
+        cmd = c.make_step(t, est, loop.ref[k + 1 : k + 1 + N], tau_prev)
+        assert cmd.info["qp_status"] == 0 and cmd.h is not None
+        assert np.all(np.abs(cmd.h) <= h_max + 1e-6)
+        hs[name] = cmd.h
+    assert np.sum(np.isclose(np.abs(hs["rk4"]), h_max)) >= 3  # the bounds are active
+    scale = np.abs(hs["rk4"]).max()
+    err = {n: np.abs(hs[n] - hs["rk4"]).max() / scale for n in ("deg2", "deg3")}
+    assert err["deg3"] < 1e-4 < err["deg2"] < 5e-3  # converging in the degree

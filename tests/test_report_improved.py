@@ -150,7 +150,7 @@ def test_table_statistics_equal_a_direct_computation(results: Path) -> None:
 
 def test_rows_without_results_say_not_run(results: Path) -> None:
     peers = Group("pid", "pid", "peers", "a PID peer")
-    groups = (*(g for g in MC_GROUPS if g.name != "pid"), peers)
+    groups = (*(g for g in MC_GROUPS if g.name != "pid" and g.requires is None), peers)
     df = mc_table(results, "sine", groups, with_crb=False)
     assert set(df[df.row != "paper"].status) == {NOT_RUN}  # no sine result at all
     assert len(df[df.row == "pid"]) == 6 and len(df[df.row == "paper"]) == 6
@@ -165,6 +165,19 @@ def test_rows_without_results_say_not_run(results: Path) -> None:
     md = mc_markdown(df)
     assert md.count(NOT_RUN) == len(df) - 6
     assert "| paper (its average, whole run) |" in md
+
+
+def test_rows_of_a_group_whose_package_is_missing_say_skipped(results: Path) -> None:
+    absent = Group("nlp", "nlp", "peers", "a peer on a package not installed", pattern="dompc_*.yaml",
+                   requires="rovtrack_no_such_package")
+    present = Group("nlp2", "nlp2", "peers", "a peer on an installed package", pattern="dompc_*.yaml",
+                    requires="numpy")
+    df = mc_table(results, "spiral", (absent, present), with_crb=False)
+    skipped = "skipped (rovtrack-no-such-package not installed)"
+    assert list(df[df.row == "nlp"].status) == [skipped] * 6  # every case, noisy and clean
+    assert list(df[df.row == "nlp2"].status) == [NOT_RUN] * 6
+    md = mc_markdown(df)
+    assert md.count(skipped) == 6 and md.count(NOT_RUN) == 6
 
 
 def test_report_builds_the_section_from_monte_carlo_only(results: Path) -> None:

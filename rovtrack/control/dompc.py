@@ -10,6 +10,16 @@ current, held over the horizon) a time-varying parameter. The nonlinear program 
 exact-model version of ltv_mpc's QP, solved to convergence by IPOPT every step (warm-started
 by do-mpc from the previous solution), where ltv_mpc linearises and solves a QP.
 
+``model: collocation`` (do-mpc ``continuous``): states ``x`` (12), input the force ``tau``
+held over the interval (the plant's zero-order hold), ``x_dot = f(x, tau, v_c)`` the plant's
+right-hand side (:func:`rovtrack.model.exact.rhs_function`, eqs 1-5), discretised by do-mpc's
+orthogonal collocation (``collocation_type``, ``collocation_deg``, ``collocation_ni``). The
+increments ``h_i = tau_i - tau_i-1`` (``tau_-1`` the applied force, do-mpc's ``u_prev``),
+their bounds, their cost and the terminal cost (which holds ``tau_N-1``) span two intervals,
+which do-mpc's model terms cannot: they are added to do-mpc's NLP between ``prepare_nlp``
+and ``create_nlp`` (:func:`_increments_and_terminal`). The same problem as the discrete
+model's up to the discretisation (tests/test_peers.py: the same first move to 1e-4).
+
 **Cost** (ltv_mpc's, :mod:`rovtrack.control.ltv.qp`): ``sum_{i=1}^{N-1} |x_i - x_ref,i|^2_Qx
 + |z_N|^2_Pa + sum_{i=0}^{N-1} |h_i - (ff_i - ff_{i-1})|^2_R_h`` with ``Qx = diag(Q_pose,
 Q_vel)``, ``z_N = [x_N - x_ref,N; tau_{N-1} - ff_{N-1}]``, ``Pa`` the DARE of the augmented

@@ -26,7 +26,7 @@ from rovtrack.sim.metrics import ATTITUDE_LOST_RAD, write_csv
 from rovtrack.study.catalogue import MC_GROUPS, PAPER_SCENARIOS
 from rovtrack.study.figures import FIGURE_GROUPS, GROUP_FIGURES, draw_group
 from rovtrack.study.loading import Run, load_runs, usable
-from rovtrack.study.montecarlo import MC_TABLES, NOT_RUN, mc_markdown, mc_table
+from rovtrack.study.montecarlo import MC_TABLES, is_missing, mc_markdown, mc_table
 
 TITLE = "## Improved controller (NOT the paper's controller)"
 #: the group whose rows the paragraph is about, and the groups it compares with
@@ -122,7 +122,7 @@ def intro(dfs: dict[str, pd.DataFrame], doc_link: str) -> str:
     df = pd.concat(dfs.values(), ignore_index=True) if dfs else pd.DataFrame()
     runs = df[df["status"] == "ok"] if not df.empty else df
     n_rows = len(runs)
-    not_run = int((df["status"] == NOT_RUN).sum()) if not df.empty else 0
+    not_run = int(df["status"].map(is_missing).sum()) if not df.empty else 0
     seeds = sorted(set(runs["seeds"])) if n_rows else []
     t = float(runs["t_start_s"].max()) if n_rows else math.nan
     groups = ", ".join(f"*{g.label}* ({g.description})" for g in MC_GROUPS)
@@ -132,7 +132,8 @@ def intro(dfs: dict[str, pd.DataFrame], doc_link: str) -> str:
         f"(`configs/improved/`, `provenance.label: improved`; [docs/improved.md]({doc_link})). "
         f"Each row is a Monte Carlo over seeds {', '.join(seeds) or '?'} (not the seeds any "
         f"setting was tuned on) of one scenario file: {groups}. {n_rows} rows ran, {not_run} "
-        "are *not run* (no results in `results/mc/`). Statistics of the seeds that neither "
+        "are *not run* (no results in `results/mc/`; *skipped* where the group's package is "
+        "not installed). Statistics of the seeds that neither "
         "diverged nor lost the attitude (`attitude_lost`: attitude error above "
         f"{ATTITUDE_LOST_RAD:g} rad after the window start, the metric of every table): mean "
         "with its 95 % bootstrap (BCa) interval, median, worst seed; *err_mean* over "

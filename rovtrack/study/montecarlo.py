@@ -11,8 +11,10 @@ diverged and attitude-lost seeds (the metric ``attitude_lost`` of :mod:`rovtrack
 the one definition) are counted apart and left out; of the rest the mean with its 95 %
 bootstrap (BCa) interval, the median and the worst seed, of ``err_mean`` over the Monte Carlo
 window (``t >= metrics.t_start``) and of ``err_mean_all`` (the whole run, the window of the
-paper's numbers). A group without results for a case is a row with status ``not run``; a
-group with a fixed list of stems (honest: the noisy cases only) has rows only for those.
+paper's numbers). A group without results for a case is a row with status ``not run``
+(``skipped (<package> not installed)`` when the group ``requires`` a package this Python
+lacks: ``dompc`` without do-mpc); a group with a fixed list of stems (honest: the noisy
+cases only) has rows only for those.
 A stem with more than its case in its name (``sine_none_clean_trackable``) is one more row,
 labelled with the rest (``improved (trackable)``).
 
@@ -21,6 +23,7 @@ Noisy rows carry the causal Cramer-Rao bound of the case (:func:`case_crb`).
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import re
 from collections.abc import Sequence
@@ -49,6 +52,19 @@ from rovtrack.study.tables import fmt, markdown_table
 #: file stems of the tables, by trajectory
 MC_TABLES = {traj: f"table_mc_{traj}" for traj in ("spiral", "sine")}
 NOT_RUN = "not run"
+
+
+def missing_status(group: Group) -> str:
+    """The status of a row without results: ``not run``, or ``skipped (do-mpc not installed)``
+    when ``group.requires`` is not importable (its files cannot run here)."""
+    if group.requires is not None and importlib.util.find_spec(group.requires) is None:
+        return f"skipped ({group.requires.replace('_', '-')} not installed)"
+    return NOT_RUN
+
+
+def is_missing(status: str) -> bool:
+    """A row without results (:func:`missing_status`)."""
+    return status == NOT_RUN or (status.startswith("skipped (") and status.endswith("not installed)"))
 #: the statistics shown of a row, by metric
 METRICS = ("err_mean", "err_mean_all", "rms_axis_mean_all")
 
@@ -177,7 +193,7 @@ def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS
                     base = head | {"row": label, "variant": variant,
                                    "scenario": f"{g.folder}/{stem}.yaml".removeprefix("./")} | extra
                     df = found[g.name].get(stem)
-                    rows.append(base | (row_stats(df) if df is not None else {"status": NOT_RUN}))
+                    rows.append(base | (row_stats(df) if df is not None else {"status": missing_status(g)}))
     return pd.DataFrame(rows)
 
 
@@ -207,8 +223,8 @@ def mc_markdown(df: pd.DataFrame) -> str:
         if r.status == "paper":
             rows.append([name, "paper (its average, whole run)", "–", "–", "–", "–",
                          fmt(r.paper_average_m, 3), "–", "–", crb])
-        elif r.status == NOT_RUN:
-            rows.append([name, r.row, NOT_RUN, "", "", "", "", "", "", crb])
+        elif is_missing(r.status):
+            rows.append([name, r.row, r.status, "", "", "", "", "", "", crb])
         else:
             n = r.err_mean_n if math.isfinite(r.err_mean_n) else 0
             worst = (f"{fmt(r.err_mean_worst, 3)} ({int(r.err_mean_worst_seed)})"
