@@ -817,19 +817,26 @@ def bench_peers(rep: Report, duration: float) -> None:
         rep.add(sec, "dompc", "skipped", "", "do-mpc is not installed (pip install -e '.[dompc]')")
         return
     print(f"\n[8] ltv_mpc vs dompc, clean spiral and sine, {duration:g} s each")
-    for stem in ("spiral_none_clean", "spiral_random_clean", "sine_none_clean"):
+    for stem in ("spiral_none_clean", "spiral_random_clean", "sine_none_clean", "sine_random_clean"):
         over = [f"sim.duration={duration}", f"metrics.t_start={duration / 2}"]
         res = {}
         with threadpool_limits(1):
-            for kind, path in (("ltv_mpc", IMPROVED.parent / f"{stem}.yaml"),
-                               ("dompc", PEERS / f"dompc_{stem}.yaml")):
-                log = run(load_scenario(path, over))
+            for kind, path, extra in (
+                ("ltv_mpc", IMPROVED.parent / f"{stem}.yaml", []),
+                ("dompc", PEERS / f"dompc_{stem}.yaml", []),
+                # do-mpc's orthogonal collocation on the continuous model (docs/peers.md)
+                ("dompc_colloc", PEERS / f"dompc_{stem}.yaml", ["controller.model=collocation"]),
+            ):
+                log = run(load_scenario(path, [*over, *extra]))
                 m = metrics.compute(log, duration / 2)
                 res[kind] = (float(np.median(log.step_time[1:])), float(m["err_mean"]))
-        (tl, el), (td, ed) = res["ltv_mpc"], res["dompc"]
+        (tl, el), (td, ed), (tc, ec) = res["ltv_mpc"], res["dompc"], res["dompc_colloc"]
         rep.add(sec, f"{stem}: ltv_mpc / dompc step median", f"{ms(tl)} / {ms(td)}",
                 f"dompc / ltv_mpc: {td / tl:,.0f}x (target >= 50x)",
                 f"err_mean (t >= {duration / 2:g} s): {el:.2e} / {ed:.2e} m (dompc / ltv_mpc {ed / el:.2f})")
+        rep.add(sec, f"{stem}: dompc collocation (radau, deg 3) step median", ms(tc),
+                f"collocation / ltv_mpc: {tc / tl:,.0f}x; / dompc rk4: {tc / td:.2f}",
+                f"err_mean: {ec:.2e} m (collocation / ltv_mpc {ec / el:.2f})")
 
 
 def machine() -> list[str]:

@@ -129,10 +129,12 @@ MC_GROUPS: tuple[Group, ...] = (
           oracle=True),
     Group("pid", "pid", "peers", "computed-torque PID with the improved files' estimators and bounds "
           "(configs/peers/pid_*, docs/peers.md)", pattern="pid_*.yaml"),
+    # all 12 files, the first 5 reporting seeds: 20 seeds would add ~80 min to `make reproduce`
+    # on 2 cores (60-200 ms a step, the noisy sine the slowest; docs/peers.md "Cost")
     Group("dompc", "dompc", "peers", "do-mpc's NMPC (IPOPT, the plant's RK4 step, ltv_mpc's cost and "
-          "bounds; configs/peers/dompc_*, docs/peers.md): the clean scenarios, 5 seeds (a step costs "
-          "~100x ltv_mpc's); skipped where do-mpc is not installed (pip install -e '.[dompc]')",
-          pattern="dompc_*_clean.yaml", seeds=MC_SEEDS[:5], requires="do_mpc"),
+          "bounds; configs/peers/dompc_*, docs/peers.md): every scenario, noisy and clean, 5 seeds (a "
+          "step costs ~100x ltv_mpc's); skipped where do-mpc is not installed (pip install -e '.[dompc]')",
+          pattern="dompc_*.yaml", seeds=MC_SEEDS[:5], requires="do_mpc"),
 )
 
 # --------------------------------------------------------------------------------------
