@@ -22,7 +22,7 @@ from scipy import stats
 from rovtrack.sim import metrics
 from rovtrack.sim.log import SimLog
 from rovtrack.study import build, catalogue, reproduce
-from rovtrack.study.catalogue import MC_GROUPS, Group
+from rovtrack.study.catalogue import DOMPC_STEMS, MC_GROUPS, Group
 from rovtrack.study.loading import Run
 from rovtrack.study.montecarlo import NOT_RUN, mc_markdown, mc_table, parse_stem
 from rovtrack.study.tables import tuned_table
@@ -178,6 +178,17 @@ def test_rows_of_a_group_whose_package_is_missing_say_skipped(results: Path) -> 
     assert list(df[df.row == "nlp2"].status) == [NOT_RUN] * 6
     md = mc_markdown(df)
     assert md.count(skipped) == 6 and md.count(NOT_RUN) == 6
+
+
+def test_a_group_of_named_peer_files_has_rows_for_their_cases_only(results: Path) -> None:
+    peers = Group("nlp", "nlp", "peers", "a peer on two files",
+                  stems=("nlp_spiral_none", "nlp_spiral_random_clean"))
+    df = mc_table(results, "spiral", (peers,), with_crb=False)
+    rows = df[df.row == "nlp"]
+    assert sorted(zip(rows.current, rows.noise, strict=True)) == [("none", "with"), ("random", "without")]
+    assert len(mc_table(results, "sine", (peers,), with_crb=False).query("row == 'nlp'")) == 0
+    assert all(parse_stem(s) is not None for s in DOMPC_STEMS) and len(DOMPC_STEMS) == 9
+    assert not any(s.startswith("dompc_sine") and not s.endswith("_clean") for s in DOMPC_STEMS)
 
 
 def test_report_builds_the_section_from_monte_carlo_only(results: Path) -> None:

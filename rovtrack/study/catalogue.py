@@ -112,6 +112,9 @@ class Group:
     requires: str | None = None
 
 
+#: the dompc group's files: every peers file but the noisy sines (see the group)
+DOMPC_STEMS = tuple(f"dompc_{s}" for s in PAPER_SCENARIOS if s.startswith("spiral") or s.endswith("_clean"))
+
 #: the rows of the side-by-side tables, in order (after the paper's own number). A new group
 #: (e.g. the peers of configs/peers/) is one entry here.
 MC_GROUPS: tuple[Group, ...] = (
@@ -129,12 +132,14 @@ MC_GROUPS: tuple[Group, ...] = (
           oracle=True),
     Group("pid", "pid", "peers", "computed-torque PID with the improved files' estimators and bounds "
           "(configs/peers/pid_*, docs/peers.md)", pattern="pid_*.yaml"),
-    # all 12 files, the first 5 reporting seeds: 20 seeds would add ~80 min to `make reproduce`
-    # on 2 cores (60-200 ms a step, the noisy sine the slowest; docs/peers.md "Cost")
+    # 9 of the 12 files, the first 10 reporting seeds (docs/peers.md "Cost of the dompc Monte
+    # Carlo"): not the noisy sines, which every controller fails on the literal plant and where
+    # dompc costs ~3.5 min a seed (IPOPT fails most steps, seed 100 diverged); 10 seeds of the 9
+    # add ~19 min to `make reproduce` on 2 cores (~38 min of one core), 20 seeds would add ~38
     Group("dompc", "dompc", "peers", "do-mpc's NMPC (IPOPT, the plant's RK4 step, ltv_mpc's cost and "
-          "bounds; configs/peers/dompc_*, docs/peers.md): every scenario, noisy and clean, 5 seeds (a "
-          "step costs ~100x ltv_mpc's); skipped where do-mpc is not installed (pip install -e '.[dompc]')",
-          pattern="dompc_*.yaml", seeds=MC_SEEDS[:5], requires="do_mpc"),
+          "bounds; configs/peers/dompc_*, docs/peers.md): the clean files and the noisy spirals, 10 seeds "
+          "(a step costs ~100x ltv_mpc's); skipped where do-mpc is not installed (pip install -e '.[dompc]')",
+          stems=DOMPC_STEMS, seeds=MC_SEEDS[:10], requires="do_mpc"),
 )
 
 # --------------------------------------------------------------------------------------

@@ -181,7 +181,8 @@ def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS
                                 "status": "paper", "paper_average_m": p_avg, "paper_rms_m": p_rms}
                         | extra)
             for g in groups:
-                if g.stems is not None and case.stem not in g.stems:
+                if g.stems is not None and not any((pc := parse_stem(st)) is not None and pc[0] == case
+                                                   for st in g.stems):  # dompc_<case> names its case too
                     continue
                 hits = sorted(((v, stem) for stem in found[g.name]
                                if (pc := parse_stem(stem)) is not None and pc[0] == case
