@@ -94,7 +94,8 @@ class Group:
     runs over ``seeds`` into ``results/mc/<name>/<stem>/`` with ``overrides`` (then
     ``metrics.t_start``). ``single_seed``: also run each file once at that seed into
     ``results/<name>_<stem>/`` (the report draws Figs 4-13 for the group from those).
-    ``requires``: a package the group needs; absent, the group is skipped (rows "not run").
+    ``requires``: a package the group needs; absent, the group is skipped (rows "skipped (do-mpc
+    not installed)", :func:`rovtrack.study.montecarlo.missing_status`).
     """
 
     name: str
@@ -108,7 +109,7 @@ class Group:
     oracle: bool = False
     single_seed: int | None = None
     #: an optional package the group's controller needs (``do_mpc``): without it the group has
-    #: no files to run and its rows say "not run"
+    #: no files to run and its rows say "skipped (do-mpc not installed)"
     requires: str | None = None
 
 
