@@ -283,10 +283,12 @@ def test_dompc_equals_the_ltv_mpc_iterated_to_convergence(rng: np.random.Generat
     np.testing.assert_allclose(hs[1], hs[0], rtol=0, atol=1e-4 * np.abs(hs[0]).max())
 
 
-def test_dompc_closed_loop_runs_logs_and_is_quiet(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize("model", ["discrete", "collocation"])
+def test_dompc_closed_loop_runs_logs_and_is_quiet(model: str, capfd: pytest.CaptureFixture[str]) -> None:
     pytest.importorskip("do_mpc")
     s = load_scenario(PEERS / "dompc_spiral_random_clean.yaml",
-                      overrides=["sim.duration=5", "metrics.t_start=0", "controller.horizon=4"])  # 10 steps
+                      overrides=["sim.duration=5", "metrics.t_start=0", "controller.horizon=4",  # 10 steps
+                                 f"controller.model={model}"])
     log = rovtrack.simulate(s)
     out = capfd.readouterr()
     assert "Ipopt" not in out.out + out.err and "EXIT" not in out.out
