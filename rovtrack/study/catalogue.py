@@ -136,7 +136,7 @@ MC_GROUPS: tuple[Group, ...] = (
     # 9 of the 12 files, the first 10 reporting seeds (docs/peers.md "Cost of the dompc Monte
     # Carlo"): not the noisy sines, which every controller fails on the literal plant and where
     # dompc costs ~3.5 min a seed (IPOPT fails most steps, seed 100 diverged); 10 seeds of the 9
-    # add ~19 min to `make reproduce` on 2 cores (~38 min of one core), 20 seeds would add ~38
+    # add ~21 min to `make reproduce` on 2 cores (42 min of one core measured), 20 seeds ~42
     Group("dompc", "dompc", "peers", "do-mpc's NMPC (IPOPT, the plant's RK4 step, ltv_mpc's cost and "
           "bounds; configs/peers/dompc_*, docs/peers.md): the clean files and the noisy spirals, 10 seeds "
           "(a step costs ~100x ltv_mpc's); skipped where do-mpc is not installed (pip install -e '.[dompc]')",
