@@ -22,7 +22,7 @@ from scipy import stats
 from rovtrack.sim import metrics
 from rovtrack.sim.log import SimLog
 from rovtrack.study import build, catalogue, reproduce
-from rovtrack.study.catalogue import MC_GROUPS, Group
+from rovtrack.study.catalogue import DOMPC_STEMS, MC_GROUPS, Group
 from rovtrack.study.loading import Run
 from rovtrack.study.montecarlo import NOT_RUN, mc_markdown, mc_table, parse_stem
 from rovtrack.study.tables import tuned_table
@@ -150,7 +150,7 @@ def test_table_statistics_equal_a_direct_computation(results: Path) -> None:
 
 def test_rows_without_results_say_not_run(results: Path) -> None:
     peers = Group("pid", "pid", "peers", "a PID peer")
-    groups = (*(g for g in MC_GROUPS if g.name != "pid"), peers)
+    groups = (*(g for g in MC_GROUPS if g.name != "pid" and g.requires is None), peers)
     df = mc_table(results, "sine", groups, with_crb=False)
     assert set(df[df.row != "paper"].status) == {NOT_RUN}  # no sine result at all
     assert len(df[df.row == "pid"]) == 6 and len(df[df.row == "paper"]) == 6
@@ -165,6 +165,30 @@ def test_rows_without_results_say_not_run(results: Path) -> None:
     md = mc_markdown(df)
     assert md.count(NOT_RUN) == len(df) - 6
     assert "| paper (its average, whole run) |" in md
+
+
+def test_rows_of_a_group_whose_package_is_missing_say_skipped(results: Path) -> None:
+    absent = Group("nlp", "nlp", "peers", "a peer on a package not installed", pattern="dompc_*.yaml",
+                   requires="rovtrack_no_such_package")
+    present = Group("nlp2", "nlp2", "peers", "a peer on an installed package", pattern="dompc_*.yaml",
+                    requires="numpy")
+    df = mc_table(results, "spiral", (absent, present), with_crb=False)
+    skipped = "skipped (rovtrack-no-such-package not installed)"
+    assert list(df[df.row == "nlp"].status) == [skipped] * 6  # every case, noisy and clean
+    assert list(df[df.row == "nlp2"].status) == [NOT_RUN] * 6
+    md = mc_markdown(df)
+    assert md.count(skipped) == 6 and md.count(NOT_RUN) == 6
+
+
+def test_a_group_of_named_peer_files_has_rows_for_their_cases_only(results: Path) -> None:
+    peers = Group("nlp", "nlp", "peers", "a peer on two files",
+                  stems=("nlp_spiral_none", "nlp_spiral_random_clean"))
+    df = mc_table(results, "spiral", (peers,), with_crb=False)
+    rows = df[df.row == "nlp"]
+    assert sorted(zip(rows.current, rows.noise, strict=True)) == [("none", "with"), ("random", "without")]
+    assert len(mc_table(results, "sine", (peers,), with_crb=False).query("row == 'nlp'")) == 0
+    assert all(parse_stem(s) is not None for s in DOMPC_STEMS) and len(DOMPC_STEMS) == 9
+    assert not any(s.startswith("dompc_sine") and not s.endswith("_clean") for s in DOMPC_STEMS)
 
 
 def test_report_builds_the_section_from_monte_carlo_only(results: Path) -> None:

@@ -94,7 +94,8 @@ class Group:
     runs over ``seeds`` into ``results/mc/<name>/<stem>/`` with ``overrides`` (then
     ``metrics.t_start``). ``single_seed``: also run each file once at that seed into
     ``results/<name>_<stem>/`` (the report draws Figs 4-13 for the group from those).
-    ``requires``: a package the group needs; absent, the group is skipped (rows "not run").
+    ``requires``: a package the group needs; absent, the group is skipped (rows "skipped (do-mpc
+    not installed)", :func:`rovtrack.study.montecarlo.missing_status`).
     """
 
     name: str
@@ -108,9 +109,12 @@ class Group:
     oracle: bool = False
     single_seed: int | None = None
     #: an optional package the group's controller needs (``do_mpc``): without it the group has
-    #: no files to run and its rows say "not run"
+    #: no files to run and its rows say "skipped (do-mpc not installed)"
     requires: str | None = None
 
+
+#: the dompc group's files: every peers file but the noisy sines (see the group)
+DOMPC_STEMS = tuple(f"dompc_{s}" for s in PAPER_SCENARIOS if s.startswith("spiral") or s.endswith("_clean"))
 
 #: the rows of the side-by-side tables, in order (after the paper's own number). A new group
 #: (e.g. the peers of configs/peers/) is one entry here.
@@ -129,10 +133,14 @@ MC_GROUPS: tuple[Group, ...] = (
           oracle=True),
     Group("pid", "pid", "peers", "computed-torque PID with the improved files' estimators and bounds "
           "(configs/peers/pid_*, docs/peers.md)", pattern="pid_*.yaml"),
+    # 9 of the 12 files, the first 10 reporting seeds (docs/peers.md "Cost of the dompc Monte
+    # Carlo"): not the noisy sines, which every controller fails on the literal plant and where
+    # dompc costs ~3.5 min a seed (IPOPT fails most steps, seed 100 diverged); 10 seeds of the 9
+    # add ~21 min to `make reproduce` on 2 cores (42 min of one core measured), 20 seeds ~42
     Group("dompc", "dompc", "peers", "do-mpc's NMPC (IPOPT, the plant's RK4 step, ltv_mpc's cost and "
-          "bounds; configs/peers/dompc_*, docs/peers.md): the clean scenarios, 5 seeds (a step costs "
-          "~100x ltv_mpc's); skipped where do-mpc is not installed (pip install -e '.[dompc]')",
-          pattern="dompc_*_clean.yaml", seeds=MC_SEEDS[:5], requires="do_mpc"),
+          "bounds; configs/peers/dompc_*, docs/peers.md): the clean files and the noisy spirals, 10 seeds "
+          "(a step costs ~100x ltv_mpc's); skipped where do-mpc is not installed (pip install -e '.[dompc]')",
+          stems=DOMPC_STEMS, seeds=MC_SEEDS[:10], requires="do_mpc"),
 )
 
 # --------------------------------------------------------------------------------------
