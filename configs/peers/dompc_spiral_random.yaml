@@ -11,12 +11,12 @@ provenance:
   changes: >-
     controller.kind mpc -> dompc (do-mpc NMPC, IPOPT, the plant's RK4 step as a discrete model, ltv_mpc's cost of
     ../improved/spiral_random.yaml: pose and velocity weights, increments relative to the feed-forward, Riccati
-    terminal cost, its h bounds; attitude_limit soft); estimator eskf -> mhe (as ../improved/spiral_random.yaml).
+    terminal cost, its h bounds; attitude_limit soft); estimator eskf -> mhe (as ../improved/spiral_random.yaml: window 20).
 controller:
   kind: dompc
   horizon: 10  # [steps]
-  Q_pose: [1.0e+6, 1.0e+6, 1.0e+6, 1.0e+6, 1.0e+6, 1.0e+7]  # [1/m^2, 1/rad^2]
-  Q_vel: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+6, 1.0e+6, 1.0e+6]  # [1/(m/s)^2, 1/(rad/s)^2]
+  Q_pose: [1.0e+7, 1.0e+7, 1.0e+7, 1.0e+6, 1.0e+6, 1.0e+7]  # [1/m^2, 1/rad^2], as ../improved/spiral_random.yaml (position 1e7)
+  Q_vel: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+7, 1.0e+7, 1.0e+7]  # [1/(m/s)^2, 1/(rad/s)^2], as ../improved/spiral_random.yaml (rates 1e7)
   R_h: [1.0e-02, 1.0e-02, 1.0e-02, 1.0e-02, 1.0e-02, 1.0e-02]  # [1/N^2, 1/(N m)^2]
   terminal: riccati
   terminal_R_scale: 100  # [-]

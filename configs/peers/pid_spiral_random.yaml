@@ -11,7 +11,7 @@ provenance:
   changes: >-
     controller.kind mpc -> pid (computed-torque PID on the mhe estimate, inertial-frame error, inverse-dynamics
     with the estimated current, omega_n 0.5 rad/s, zeta 1, integral pole 0.25 omega_n, tau(k) - tau(k-1) within
-    [1500, 1500, 1500, 750, 750, 750]); estimator eskf -> mhe (as ../improved/spiral_random.yaml).
+    [1500, 1500, 1500, 750, 750, 750]); estimator eskf -> mhe (as ../improved/spiral_random.yaml: window 20).
 controller:
   kind: pid
   omega_n: 0.5                                           # [rad/s], omega_n T = 0.25 at T = 0.5 s
