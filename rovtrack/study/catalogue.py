@@ -133,14 +133,14 @@ MC_GROUPS: tuple[Group, ...] = (
           oracle=True),
     Group("pid", "pid", "peers", "computed-torque PID with the improved files' estimators and bounds "
           "(configs/peers/pid_*, docs/peers.md)", pattern="pid_*.yaml"),
-    # 9 of the 12 files, the first 10 reporting seeds (docs/peers.md "Cost of the dompc Monte
-    # Carlo"): not the noisy sines, which every controller fails on the literal plant and where
-    # dompc costs ~3.5 min a seed (IPOPT fails most steps, seed 100 diverged); 10 seeds of the 9
-    # add ~21 min to `make reproduce` on 2 cores (42 min of one core measured), 20 seeds ~42
+    # 9 of the 12 files, the 20 reporting seeds (docs/peers.md "Cost of the dompc Monte Carlo"):
+    # not the noisy sines, which every controller fails on the literal plant and where dompc
+    # costs ~3.5 min a seed (IPOPT fails most steps, seed 100 diverged); the 180 runs add ~42 min
+    # to `make reproduce` on 2 cores, only where do-mpc is installed (a fresh clone's is not)
     Group("dompc", "dompc", "peers", "do-mpc's NMPC (IPOPT, the plant's RK4 step, ltv_mpc's cost and "
-          "bounds; configs/peers/dompc_*, docs/peers.md): the clean files and the noisy spirals, 10 seeds "
+          "bounds; configs/peers/dompc_*, docs/peers.md): the clean files and the noisy spirals "
           "(a step costs ~100x ltv_mpc's); skipped where do-mpc is not installed (pip install -e '.[dompc]')",
-          stems=DOMPC_STEMS, seeds=MC_SEEDS[:10], requires="do_mpc"),
+          stems=DOMPC_STEMS, requires="do_mpc"),
 )
 
 # --------------------------------------------------------------------------------------
