@@ -23,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sine_tolerance import drawn_current  # noqa: E402
 
 import rovtrack  # noqa: E402
+from rovtrack.experiment.sweep.spec import parse_seeds  # noqa: E402
 from rovtrack.study.sine_mode import mode_series  # noqa: E402
 
 
@@ -32,11 +33,7 @@ def main() -> None:
     ap.add_argument("seeds", help="A:B (A..B-1) or a,b,c")
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     a = ap.parse_args()
-    if ":" in a.seeds:
-        lo, hi = (int(v) for v in a.seeds.split(":"))
-        seeds = list(range(lo, hi))
-    else:
-        seeds = [int(v) for v in a.seeds.split(",")]
+    seeds = parse_seeds(a.seeds)
     print("| seed | current [m/s] | horizontal [m/s] | mode rate, median / max [1/s] "
           "| best filter: roll / pitch std [rad] | position std [m] |")
     print("|---|---|---|---|---|---|")

@@ -87,11 +87,9 @@ def main() -> None:
     ap.add_argument("--filter-cov", action="store_true",
                     help="error on every state from the best filter's covariance times s (the --sigmas)")
     a = ap.parse_args()
-    if ":" in a.seeds:
-        lo, hi = (int(v) for v in a.seeds.split(":"))
-        seeds = list(range(lo, hi))
-    else:
-        seeds = [int(v) for v in a.seeds.split(",")]
+    from rovtrack.experiment.sweep.spec import parse_seeds
+
+    seeds = parse_seeds(a.seeds)
     sigmas = [float(v) for v in a.sigmas.split(",")]
     jobs = [(a.config, a.overrides, sg, sd, a.tau_c, a.filter_cov) for sg in sigmas for sd in seeds]
     with ProcessPoolExecutor(a.workers) as ex:
