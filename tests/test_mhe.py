@@ -6,6 +6,7 @@ bounds; window 0 with one iteration is the EKF on the real model; a closed-loop 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -67,17 +68,24 @@ def _batch_lstsq(lm: LinearModel, z0: np.ndarray, P0: np.ndarray, ys: list[np.nd
     return Phi @ s + c, Phi @ cov_s @ Phi.T
 
 
+def _linear_case(rng: np.random.Generator, window: int, n: int) -> tuple[Any, ...]:
+    """The undamped linear model, ``n`` noisy measurements from a random start, and the MHE
+    (``window``, no process noise) and the textbook Kalman filter on the same prior."""
+    lm = _undamped(rng)
+    z0 = np.r_[0.0, 5.0, 0.0, 0.1, -0.1, 0.2, np.zeros(6), 0.1, -0.2, 0.05]
+    P0 = np.diag([0.05] * 6 + [0.02] * 6 + [0.09] * 3)
+    _, ys, taus = _data(lm, rng, z0, P0, n)
+    Q = np.zeros(15)
+    mhe = Mhe(lm, F_NOISE**2, Q, np.ones(3), np.zeros(3), z0, P0, window, 1)
+    kf = TextbookKF(lm, F_NOISE**2, Q, np.ones(3), np.zeros(3), z0, P0)
+    return lm, z0, P0, ys, taus, mhe, kf
+
+
 @pytest.mark.parametrize("window", [0, 3, 60])
 def test_equals_the_kalman_filter_and_the_batch_solution_on_a_linear_model(
     rng: np.random.Generator, window: int
 ) -> None:
-    lm = _undamped(rng)
-    z0 = np.r_[0.0, 5.0, 0.0, 0.1, -0.1, 0.2, np.zeros(6), 0.1, -0.2, 0.05]
-    P0 = np.diag([0.05] * 6 + [0.02] * 6 + [0.09] * 3)
-    _, ys, taus = _data(lm, rng, z0, P0, 40)
-    Q = np.zeros(15)
-    mhe = Mhe(lm, F_NOISE**2, Q, np.ones(3), np.zeros(3), z0, P0, window, 1)
-    kf = TextbookKF(lm, F_NOISE**2, Q, np.ones(3), np.zeros(3), z0, P0)
+    lm, z0, P0, ys, taus, mhe, kf = _linear_case(rng, window, 40)
     for k, y in enumerate(ys):
         if k == 0:
             mhe.push(y, None)
@@ -99,13 +107,7 @@ def test_a_dropout_equals_the_kalman_filter_without_those_updates(
     """Steps without a measurement (``y = None``, a sensor dropout) carry only the model: the
     MHE equals the textbook Kalman filter that skips those updates, also once they have left
     the window (its arrival cost)."""
-    lm = _undamped(rng)
-    z0 = np.r_[0.0, 5.0, 0.0, 0.1, -0.1, 0.2, np.zeros(6), 0.1, -0.2, 0.05]
-    P0 = np.diag([0.05] * 6 + [0.02] * 6 + [0.09] * 3)
-    _, ys, taus = _data(lm, rng, z0, P0, 30)
-    Q = np.zeros(15)
-    mhe = Mhe(lm, F_NOISE**2, Q, np.ones(3), np.zeros(3), z0, P0, window, 1)
-    kf = TextbookKF(lm, F_NOISE**2, Q, np.ones(3), np.zeros(3), z0, P0)
+    lm, z0, P0, ys, taus, mhe, kf = _linear_case(rng, window, 30)
     gone = set(range(5, 11)) | {17}
     for k, y in enumerate(ys):
         obs = None if k in gone else y

@@ -240,9 +240,7 @@ class DompcMpc:
         cfg, N = self.cfg, self.cfg.horizon
         self.dt = setup.dt
         self.exact = ExactModel(setup.vehicle, setup.dt, setup.integrator, setup.substeps, setup.dynamics)
-        n_rows = int(round(setup.duration / setup.dt)) + N + 3
-        self.table = ReferenceTable(setup.trajectory, setup.vehicle, setup.dt, setup.dynamics,
-                                    n_rows, N + 2, cfg.feedforward_at)
+        self.table = ReferenceTable.for_run(setup, N, cfg.feedforward_at)
         self._qx = np.concatenate([arr(cfg.Q_pose), arr(cfg.Q_vel)])
         self._rh = arr(cfg.R_h)
         self.Pa: Array = np.diag(np.concatenate([self._qx, np.zeros(6)]))

@@ -133,9 +133,7 @@ class LtvMpc:
         cfg, N = self.cfg, self.cfg.horizon
         self.dt = setup.dt
         self.model = ExactModel(setup.vehicle, setup.dt, setup.integrator, setup.substeps, setup.dynamics)
-        n_rows = int(round(setup.duration / setup.dt)) + N + 3
-        self.table = ReferenceTable(setup.trajectory, setup.vehicle, setup.dt, setup.dynamics,
-                                    n_rows, N + 2, cfg.feedforward_at)
+        self.table = ReferenceTable.for_run(setup, N, cfg.feedforward_at)
         self.qp = LtvQp(cfg, np.asarray(setup.allocation.T_pinv, dtype=np.float64))
         self._qx = np.concatenate([arr(cfg.Q_pose), arr(cfg.Q_vel)])
         self._rt, self._rh = arr(cfg.R_tau), arr(cfg.R_h)

@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from rovtrack._types import Array
+from rovtrack.model.setup import Setup
 from rovtrack.model.vehicle import DynamicsForm, RovModel
 
 #: central-difference step for trajectories without analytic derivatives [s]
@@ -145,6 +146,13 @@ class ReferenceTable:
         self._buf.set_res(0, memoryview(self.ff))  # type: ignore[arg-type]
         self._n = 0
         self._grow(n_rows)
+
+    @classmethod
+    def for_run(cls, setup: Setup, horizon: int, at: float) -> ReferenceTable:
+        """The table of a controller with a ``horizon``-step preview over ``setup``'s run:
+        every step's rows and the ``horizon + 2`` feed-forward intervals ``k-1 .. k+N``."""
+        n_rows = int(round(setup.duration / setup.dt)) + horizon + 3
+        return cls(setup.trajectory, setup.vehicle, setup.dt, setup.dynamics, n_rows, horizon + 2, at)
 
     def _grow(self, n_rows: int) -> None:
         dt, model = self.dt, self.model
