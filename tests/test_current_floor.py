@@ -59,3 +59,27 @@ def test_horizontal_flow_makes_the_munk_mode_unstable_a_vertical_one_does_not() 
     # [rad]: the 0.2-0.4 rad noise is not averaged away (0.04, 0.2 measured)
     assert out["horizontal"][1] > 0.03 and out["horizontal x"][1] > 0.1
     assert out["vertical"][1] < 0.01 and out["none"][1] < 0.01
+
+
+def test_trackable_random_sine_needs_both_changes() -> None:
+    """configs/improved/sine_random_trackable.yaml (docs/improved.md, "The random-current file: a
+    second change"): with a 0.85 m/s head current (validation seed 4091's) Table 1's z_b alone
+    leaves the Munk mode unstable and the best filter's pitch ~0.1 rad off; the file's roll/pitch
+    noise / 10 pins it down ~6x better; without z_b the mode is the R = 0 one (~1 1/s at the peaks)."""
+    vc = np.array([-0.85, -0.14, 0.16])
+    new = rovtrack.load_scenario(IMPROVED / "sine_random_trackable.yaml")
+    assert new.plant.restoring
+    np.testing.assert_allclose(new.noise.F, [0.4, 0.3, 0.3, 0.02, 0.04, 0.3])
+    old = rovtrack.load_scenario(IMPROVED / "sine_random_trackable.yaml",
+                                 overrides=["noise.F=[0.4,0.3,0.3,0.2,0.4,0.3]"])
+    no_zb = rovtrack.load_scenario(IMPROVED / "sine_random_trackable.yaml",
+                                   overrides=["plant.restoring=false"])
+    out = {}
+    for name, s in (("new", new), ("old", old), ("no_zb", no_zb)):
+        ms = mode_series(s, vc)
+        m = ms.t >= 30.0
+        out[name] = (float(np.median(ms.rate_d[m])), float(np.median(np.sqrt(ms.P[m, 4, 4]))),
+                     float(ms.rate_d.max()))
+    assert out["new"][0] == out["old"][0] > 0.2  # [1/s]: the sensor does not change the plant (0.34)
+    assert out["old"][1] > 0.05 and out["new"][1] < out["old"][1] / 4  # [rad] pitch std (0.10, 0.016)
+    assert out["no_zb"][2] > 1.5 * out["new"][2]  # the R = 0 mode is faster still

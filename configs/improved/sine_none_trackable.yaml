@@ -11,7 +11,8 @@
 # controller; a faster rate (0.25 s) or 10x less roll/pitch noise does not suffice (docs/improved.md).
 # Seeds 100-119 with mhe (tools/mhe_runs.py): none / constant current: met (mean 0.092 / 0.103 m, no tumble; with ekf
 # 0.114 / 0.185 m); random: 0.102 m over 19 seeds, one seed (118, a 1.1 m/s current across the sine) rolls over at
-# 63 s, where the relative sway of 3.6 m/s outruns the restoring moment (with ekf too).
+# 63 s, where the relative sway of 3.6 m/s outruns the restoring moment (with ekf too); sine_random_trackable.yaml
+# therefore adds a second change (roll and pitch noise / 10) and loses none (docs/improved.md).
 # The components' models follow plant.restoring (Setup.vehicle; tests/test_sine_mode.py).
 extends: sine_none.yaml
 name: improved_sine_none_trackable
