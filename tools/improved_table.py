@@ -47,7 +47,8 @@ def _cell(r: Any, full: bool = False) -> str:
 COLUMNS = (
     ("paper", "paper (whole run)", False), ("literal", "literal", False), ("honest", "honest", False),
     ("tuned", "tuned", False), ("improved", "**improved**: mean [95 % CI]; worst (seed)", True),
-    ("improved (trackable)", "improved, restoring on (`_trackable`)", True),
+    ("improved (trackable)",
+     "improved, `_trackable` (restoring on; random current: also roll/pitch noise / 10)", True),
     ("ideal estimator", "ideal estimator", False), ("pid", "pid", False), ("dompc", "dompc", False),
 )
 
