@@ -143,7 +143,8 @@ def test_perturbed_truth_noise_and_oracle() -> None:
 @pytest.mark.parametrize("current", ["none", "constant", "random"])
 def test_trackable_files(current: str) -> None:
     """configs/improved/sine_<current>_trackable.yaml: valid (the CLI), labelled improved, and
-    the matching noisy file with plant.restoring on and nothing else changed."""
+    the matching noisy file with plant.restoring on and nothing else changed; the random-current
+    file also with roll and pitch noise / 10 (its second labelled change, docs/improved.md)."""
     from typer.testing import CliRunner
 
     from rovtrack.cli import app
@@ -156,9 +157,14 @@ def test_trackable_files(current: str) -> None:
     assert s.provenance.label == "improved" and "restoring" in s.provenance.changes
     assert s.plant.restoring and not base.plant.restoring
     assert s.plant.model_copy(update={"restoring": False}) == base.plant
-    for sec in ("vehicle", "current", "noise", "trajectory", "initial", "sim", "allocation",
+    for sec in ("vehicle", "current", "trajectory", "initial", "sim", "allocation",
                 "controller", "estimator", "seed"):
         assert getattr(s, sec) == getattr(base, sec), sec
+    F, F_base = np.asarray(s.noise.F), np.asarray(base.noise.F)
+    scale = np.array([1, 1, 1, 0.1, 0.1, 1]) if current == "random" else np.ones(6)
+    np.testing.assert_allclose(F, scale * F_base, rtol=1e-12)
+    assert s.noise.model_copy(update={"F": base.noise.F}) == base.noise
+    assert ("noise.F" in s.provenance.changes) == (current == "random")
     assert s.vehicle.z_b == -0.39  # Table 1's centre of buoyancy
     assert s.estimator.kind == "mhe"  # honest: no oracle (the noisy files' estimator)
 
