@@ -18,7 +18,7 @@ from typing import Any
 
 import pandas as pd
 
-from rovtrack.study.montecarlo import MC_TABLES, NOT_RUN
+from rovtrack.study.montecarlo import MC_TABLES, is_missing
 
 
 def _f(x: Any) -> str:
@@ -28,8 +28,8 @@ def _f(x: Any) -> str:
 def _cell(r: Any, full: bool = False) -> str:
     if r is None:
         return "–"
-    if r.status == NOT_RUN:
-        return NOT_RUN
+    if is_missing(r.status):  # not run, or skipped (do-mpc not installed)
+        return str(r.status)
     if r.status == "paper":
         return _f(r.paper_average_m)
     bad = int(r.diverged) + int(r.attitude_lost)

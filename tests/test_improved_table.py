@@ -1,0 +1,52 @@
+"""tools/improved_table.py (README's table of the improved controller): rows without results
+(a group not run, or skipped because do-mpc is not installed) print their status, not a crash."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pandas as pd
+
+from rovtrack.study.montecarlo import MC_TABLES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _tool() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("improved_table", ROOT / "tools" / "improved_table.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["improved_table"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_skipped_and_missing_rows_print_their_status(tmp_path: Path) -> None:
+    nan = math.nan
+    stats = {"diverged": 1, "attitude_lost": 0, "runs": 20, "err_mean_mean": 0.075,
+             "err_mean_ci95_low": 0.069, "err_mean_ci95_high": 0.082, "err_mean_worst": 0.12,
+             "err_mean_worst_seed": 112, "paper_average_m": nan}
+    missing = {k: nan for k in stats}
+    rows = [
+        {"row": "paper", "status": "paper", **missing, "paper_average_m": 0.1},
+        {"row": "improved", "status": "ok", **stats},
+        {"row": "dompc", "status": "skipped (do-mpc not installed)", **missing},
+        {"row": "pid", "status": "not run", **missing},
+    ]
+    for stem in MC_TABLES.values():
+        df = pd.DataFrame([{"current": "none", "noise": "with", "crb_mean_m": 0.067, **r} for r in rows])
+        df.to_csv(tmp_path / f"{stem}.csv", index=False)
+    out = _tool().main(tmp_path)
+    line = out.splitlines()[2]
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    header = [c.strip() for c in out.splitlines()[0].strip("|").split("|")]
+    cell = dict(zip(header, cells, strict=True))
+    assert cell["paper (whole run)"] == "0.1"
+    assert cell["**improved**: mean [95 % CI]; worst (seed)"] == (
+        "**0.075** [0.069, 0.082]; 0.12 (112) (1 of 20 div./att. lost)")
+    assert cell["dompc"] == "skipped (do-mpc not installed)" and cell["pid"] == "not run"
+    assert cell["CRB"] == "0.067" and cell["honest"] == "–"
