@@ -4,8 +4,7 @@ reports is unstable for a horizontal relative flow, not for a vertical one."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -19,18 +18,9 @@ ROOT = Path(__file__).resolve().parents[1]
 IMPROVED = ROOT / "configs" / "improved"
 
 
-def _tool(name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_drawn_current_is_the_loops() -> None:
+def test_drawn_current_is_the_loops(load_tool: Callable[[str], ModuleType]) -> None:
     """The screen's current equals the series the loop builds (its own random stream)."""
-    drawn_current = _tool("sine_tolerance").drawn_current
+    drawn_current = load_tool("sine_tolerance").drawn_current
     cases = (("spiral_random.yaml", 44), ("spiral_random.yaml", 519), ("sine_random_trackable.yaml", 118),
              ("spiral_constant.yaml", 3), ("spiral_none.yaml", 3))
     for f, seed in cases:

@@ -3,9 +3,8 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -13,19 +12,10 @@ import pandas as pd
 
 from rovtrack.study.montecarlo import MC_TABLES
 
-ROOT = Path(__file__).resolve().parents[1]
 
-
-def _tool() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("improved_table", ROOT / "tools" / "improved_table.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["improved_table"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_skipped_and_missing_rows_print_their_status(tmp_path: Path) -> None:
+def test_skipped_and_missing_rows_print_their_status(
+    tmp_path: Path, load_tool: Callable[[str], ModuleType]
+) -> None:
     nan = math.nan
     stats = {"diverged": 1, "attitude_lost": 0, "runs": 20, "err_mean_mean": 0.075,
              "err_mean_ci95_low": 0.069, "err_mean_ci95_high": 0.082, "err_mean_worst": 0.12,
@@ -40,7 +30,7 @@ def test_skipped_and_missing_rows_print_their_status(tmp_path: Path) -> None:
     for stem in MC_TABLES.values():
         df = pd.DataFrame([{"current": "none", "noise": "with", "crb_mean_m": 0.067, **r} for r in rows])
         df.to_csv(tmp_path / f"{stem}.csv", index=False)
-    out = _tool().main(tmp_path)
+    out = load_tool("improved_table").main(tmp_path)
     line = out.splitlines()[2]
     cells = [c.strip() for c in line.strip("|").split("|")]
     header = [c.strip() for c in out.splitlines()[0].strip("|").split("|")]

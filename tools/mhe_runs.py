@@ -3,7 +3,7 @@ tracking metrics (t >= 30 s), the estimator's own position error and the causal 
 bound with the known start along the run; one CSV row per run, then a summary.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python tools/mhe_runs.py OUT.csv CONFIG [--set K=V ...]
-        [--seeds 100:120] [--no-crb]
+        [--seeds 100:120 | a,b,c] [--no-crb]
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import rovtrack
+from rovtrack.experiment.sweep.spec import parse_seeds
 from rovtrack.study.crb import crb_for_run
 
 
@@ -27,9 +28,8 @@ def main() -> None:
     ap.add_argument("--seeds", default="100:120")
     ap.add_argument("--no-crb", action="store_true")
     a = ap.parse_args()
-    lo, hi = (int(v) for v in a.seeds.split(":"))
     rows = []
-    for seed in range(lo, hi):
+    for seed in parse_seeds(a.seeds):
         s = rovtrack.load_scenario(a.config, overrides=[*a.overrides, f"seed={seed}"])
         log = rovtrack.simulate(s)
         m = rovtrack.metrics.compute(log, 30.0)

@@ -20,6 +20,7 @@ import numpy as np
 import rovtrack
 import rovtrack.sim.loop as loop
 from rovtrack._types import Array
+from rovtrack.experiment.sweep.spec import parse_seeds
 
 BLOCKS = {"pos": slice(0, 3), "att": slice(3, 6), "pose": slice(0, 6), "nu": slice(6, 12),
           "rates": slice(9, 12), "all": slice(0, 12)}
@@ -47,11 +48,11 @@ def _run(config: Path, overrides: list[str], seed: int) -> tuple[list[tuple[Arra
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("config", type=Path)
-    ap.add_argument("seeds", help="comma-separated seeds")
+    ap.add_argument("seeds", help="A:B (A..B-1) or a,b,c")
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     ap.add_argument("--t-start", type=float, default=30.0)
     a = ap.parse_args()
-    for seed in (int(s) for s in a.seeds.split(",")):
+    for seed in parse_seeds(a.seeds):
         rec, t = _run(a.config, a.overrides, seed)
         keep = [r for r, tk in zip(rec, t, strict=True) if tk >= a.t_start - 1e-9]
         cells = []

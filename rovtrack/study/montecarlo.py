@@ -52,19 +52,24 @@ from rovtrack.study.tables import fmt, markdown_table
 #: file stems of the tables, by trajectory
 MC_TABLES = {traj: f"table_mc_{traj}" for traj in ("spiral", "sine")}
 NOT_RUN = "not run"
+#: the status of a group's row whose package is missing (``{}``: the package's pip name)
+SKIPPED = "skipped ({} not installed)"
 
 
 def missing_status(group: Group) -> str:
     """The status of a row without results: ``not run``, or ``skipped (do-mpc not installed)``
     when ``group.requires`` is not importable (its files cannot run here)."""
     if group.requires is not None and importlib.util.find_spec(group.requires) is None:
-        return f"skipped ({group.requires.replace('_', '-')} not installed)"
+        return SKIPPED.format(group.requires.replace("_", "-"))
     return NOT_RUN
 
 
 def is_missing(status: str) -> bool:
     """A row without results (:func:`missing_status`)."""
-    return status == NOT_RUN or (status.startswith("skipped (") and status.endswith("not installed)"))
+    head, tail = SKIPPED.split("{}")
+    return status == NOT_RUN or (status.startswith(head) and status.endswith(tail))
+
+
 #: the statistics shown of a row, by metric
 METRICS = ("err_mean", "err_mean_all", "rms_axis_mean_all")
 
