@@ -24,7 +24,7 @@ def test_skipped_and_missing_rows_print_their_status(
     rows = [
         {"row": "paper", "status": "paper", **missing, "paper_average_m": 0.1},
         {"row": "improved", "status": "ok", **stats},
-        {"row": "dompc", "status": "skipped (do-mpc not installed)", **missing},
+        {"row": "dompc", "status": "skipped", "requires": "do-mpc", **missing},
         {"row": "pid", "status": "not run", **missing},
     ]
     for stem in MC_TABLES.values():

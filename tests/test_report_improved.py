@@ -24,7 +24,7 @@ from rovtrack.sim.log import SimLog
 from rovtrack.study import build, catalogue, reproduce
 from rovtrack.study.catalogue import DOMPC_STEMS, MC_GROUPS, Group
 from rovtrack.study.loading import Run
-from rovtrack.study.montecarlo import NOT_RUN, mc_markdown, mc_table, parse_stem
+from rovtrack.study.montecarlo import RowStatus, mc_markdown, mc_table, parse_stem, status_text
 from rovtrack.study.tables import tuned_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -152,7 +152,7 @@ def test_rows_without_results_say_not_run(results: Path) -> None:
     peers = Group("pid", "pid", "peers", "a PID peer")
     groups = (*(g for g in MC_GROUPS if g.name != "pid" and g.requires is None), peers)
     df = mc_table(results, "sine", groups, with_crb=False)
-    assert set(df[df.row != "paper"].status) == {NOT_RUN}  # no sine result at all
+    assert set(df[df.row != "paper"].status) == {RowStatus.NOT_RUN}  # no sine result at all
     assert len(df[df.row == "pid"]) == 6 and len(df[df.row == "paper"]) == 6
     peer_dir = results / "mc" / "pid" / "pid_sine_random"  # a peer's file named after it
     peer_dir.mkdir(parents=True)
@@ -163,21 +163,37 @@ def test_rows_without_results_say_not_run(results: Path) -> None:
     shutil.rmtree(results / "mc" / "pid")
     assert len(df[df.row == "honest"]) == 3  # the honest group is the noisy files only
     md = mc_markdown(df)
-    assert md.count(NOT_RUN) == len(df) - 6
+    assert md.count(RowStatus.NOT_RUN) == len(df) - 6
     assert "| paper (its average, whole run) |" in md
 
 
-def test_rows_of_a_group_whose_package_is_missing_say_skipped(results: Path) -> None:
+def test_rows_of_a_group_whose_package_is_missing_say_skipped(results: Path, tmp_path: Path) -> None:
     absent = Group("nlp", "nlp", "peers", "a peer on a package not installed", pattern="dompc_*.yaml",
                    requires="rovtrack_no_such_package")
     present = Group("nlp2", "nlp2", "peers", "a peer on an installed package", pattern="dompc_*.yaml",
                     requires="numpy")
     df = mc_table(results, "spiral", (absent, present), with_crb=False)
     skipped = "skipped (rovtrack-no-such-package not installed)"
-    assert list(df[df.row == "nlp"].status) == [skipped] * 6  # every case, noisy and clean
-    assert list(df[df.row == "nlp2"].status) == [NOT_RUN] * 6
+    nlp = df[df.row == "nlp"]
+    assert list(nlp.status) == [RowStatus.SKIPPED] * 6  # every case, noisy and clean
+    assert list(nlp.requires) == ["rovtrack-no-such-package"] * 6
+    assert list(df[df.row == "nlp2"].status) == [RowStatus.NOT_RUN] * 6
     md = mc_markdown(df)
-    assert md.count(skipped) == 6 and md.count(NOT_RUN) == 6
+    assert md.count(skipped) == 6 and md.count(RowStatus.NOT_RUN) == 6
+    # the same table read back from its CSV: the statuses parse, the text is the same
+    df.to_csv(tmp_path / "t.csv", index=False)
+    back = pd.read_csv(tmp_path / "t.csv")
+    assert {RowStatus(v) for v in back.status} == {RowStatus.PAPER, RowStatus.SKIPPED, RowStatus.NOT_RUN}
+    assert mc_markdown(back) == md
+
+
+def test_a_status_outside_the_enum_is_refused() -> None:
+    assert RowStatus("skipped").missing and RowStatus("not run").missing
+    assert not RowStatus("ok").missing and not RowStatus("paper").missing
+    assert status_text("skipped", "do-mpc") == "skipped (do-mpc not installed)"
+    assert status_text("not run") == "not run"
+    with pytest.raises(ValueError, match="skipped \\(do-mpc not installed\\)"):
+        RowStatus("skipped (do-mpc not installed)")  # the text is not a status
 
 
 def test_a_group_of_named_peer_files_has_rows_for_their_cases_only(results: Path) -> None:
@@ -195,7 +211,7 @@ def test_report_builds_the_section_from_monte_carlo_only(results: Path) -> None:
     res = build.build(results, configs=None, formats=("png",))
     assert res.built
     md = (res.out / "report.md").read_text()
-    assert "## Improved controller" in md and NOT_RUN in md
+    assert "## Improved controller" in md and RowStatus.NOT_RUN in md
     spiral = pd.read_csv(res.out / "table_mc_spiral.csv")
     assert "improved (trackable)" in set(spiral.row)
     assert not re.search(r"\bnan\b", md, flags=re.IGNORECASE)

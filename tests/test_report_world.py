@@ -19,7 +19,7 @@ import pytest
 
 from rovtrack.sim.log import read_h5
 from rovtrack.study import build, catalogue, figures, reproduce, world, world_figures
-from rovtrack.study.montecarlo import NOT_RUN
+from rovtrack.study.montecarlo import RowStatus
 from tests import figcheck
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -99,11 +99,11 @@ def test_table_equals_the_metrics_csv(results: Path, built: build.ReportResult) 
 def test_missing_runs_say_not_run(results: Path, built: build.ReportResult) -> None:
     df = pd.read_csv(built.out / f"{world.TABLE}.csv").set_index("example")
     row = df.loc[SKIPPED]
-    assert row.status == NOT_RUN and math.isnan(row.err_mean)
+    assert row.status == RowStatus.NOT_RUN and math.isnan(row.err_mean)
     assert isinstance(row.what, str) and "waypoints" in row.what  # read from the file
     md = (built.out / "report.md").read_text()
     table_row = next(ln for ln in md.splitlines() if ln.startswith(f"| `{SKIPPED}`"))
-    assert NOT_RUN in table_row
+    assert RowStatus.NOT_RUN in table_row
     assert f"**`{SKIPPED}`**" in md and f"no `examples_{SKIPPED}/metrics.csv`" in md
     # model_mismatch ran, its base (improved_spiral_none_clean) did not
     assert "Its base `improved_spiral_none_clean` is *not run*" in md
@@ -120,7 +120,7 @@ def test_missing_runs_say_not_run(results: Path, built: build.ReportResult) -> N
 
 def test_section_from_nothing_says_not_run(tmp_path: Path) -> None:
     sec = world.build_section(tmp_path / "none", tmp_path, CONFIGS, ("png",), "docs")
-    assert set(sec.table.status) == {NOT_RUN}
+    assert set(sec.table.status) == {RowStatus.NOT_RUN}
     assert not [p for p in sec.written if p.suffix == ".png"]
     assert not sec.found and "0 of" in sec.markdown
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import pandas as pd
 
-from rovtrack.study.montecarlo import MC_TABLES, is_missing
+from rovtrack.study.montecarlo import MC_TABLES, RowStatus, status_text
 
 
 def _f(x: Any) -> str:
@@ -28,9 +28,10 @@ def _f(x: Any) -> str:
 def _cell(r: Any, full: bool = False) -> str:
     if r is None:
         return "–"
-    if is_missing(r.status):  # not run, or skipped (do-mpc not installed)
-        return str(r.status)
-    if r.status == "paper":
+    status = RowStatus(r.status)
+    if status.missing:  # not run, or skipped (do-mpc not installed)
+        return status_text(status, getattr(r, "requires", ""))
+    if status is RowStatus.PAPER:
         return _f(r.paper_average_m)
     bad = int(r.diverged) + int(r.attitude_lost)
     left = f"{bad} of {int(r.runs)} div./att. lost"

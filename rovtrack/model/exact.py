@@ -194,7 +194,7 @@ def step_functions(
     source = inspect.getsource(_rhs) + inspect.getsource(_step_functions)
     flags = " ".join(cflags) + (f" cpu={_cpu()}" if "-march=native" in cflags else "")
     key = hashlib.sha256(
-        f"{integrator.value}|{substeps}|{ca.__version__}|{flags}|{source}".encode()
+        f"{integrator.value}|{substeps}|{ca.CasadiMeta.version()}|{flags}|{source}".encode()
     ).hexdigest()[:16]
     lib = _cache_dir() / f"rov_step_{key}.so"
     fns = None
@@ -245,9 +245,9 @@ class ExactModel:
         """Bind the arrays' memory (flat, column-major: see :func:`_fortran`) to ``fn``."""
         buf, evaluate = fn.buffer()
         for i, a in enumerate(args):
-            buf.set_arg(i, memoryview(a.reshape(-1, order="A")))  # type: ignore[arg-type]
+            buf.set_arg(i, memoryview(a.reshape(-1, order="A")))  # type: ignore[arg-type, call-arg]
         for i, a in enumerate(res):
-            buf.set_res(i, memoryview(a.reshape(-1, order="A")))  # type: ignore[arg-type]
+            buf.set_res(i, memoryview(a.reshape(-1, order="A")))  # type: ignore[arg-type, call-arg]
         return buf, evaluate
 
     def step(self, x: Array, tau: Array, v_c: Array) -> tuple[Array, Array, Array, Array]:

@@ -95,7 +95,7 @@ class Group:
     ``metrics.t_start``). ``single_seed``: also run each file once at that seed into
     ``results/<name>_<stem>/`` (the report draws Figs 4-13 for the group from those).
     ``requires``: a package the group needs; absent, the group is skipped (rows "skipped (do-mpc
-    not installed)", :func:`rovtrack.study.montecarlo.missing_status`).
+    not installed)", :func:`rovtrack.study.montecarlo.missing_row`).
     """
 
     name: str

@@ -26,7 +26,7 @@ from rovtrack.sim.metrics import ATTITUDE_LOST_RAD, write_csv
 from rovtrack.study.catalogue import MC_GROUPS, PAPER_SCENARIOS
 from rovtrack.study.figures import FIGURE_GROUPS, GROUP_FIGURES, draw_group
 from rovtrack.study.loading import Run, load_runs, usable
-from rovtrack.study.montecarlo import MC_TABLES, is_missing, mc_markdown, mc_table
+from rovtrack.study.montecarlo import MC_TABLES, RowStatus, mc_markdown, mc_table
 
 TITLE = "## Improved controller (NOT the paper's controller)"
 #: the group whose rows the paragraph is about, and the groups it compares with
@@ -102,7 +102,7 @@ def _rows(dfs: dict[str, pd.DataFrame], row: str, noisy: bool | None = None,
     df = pd.concat(dfs.values(), ignore_index=True) if dfs else pd.DataFrame()
     if df.empty:
         return df
-    keep = (df["row"] == row) & (df["status"] == "ok")
+    keep = (df["row"] == row) & (df["status"] == RowStatus.OK)
     if noisy is not None:
         keep &= df["noise"] == ("with" if noisy else "without")
     if trajectory is not None:
@@ -120,9 +120,9 @@ def _span(values: Iterable[float]) -> str:
 
 def intro(dfs: dict[str, pd.DataFrame], doc_link: str) -> str:
     df = pd.concat(dfs.values(), ignore_index=True) if dfs else pd.DataFrame()
-    runs = df[df["status"] == "ok"] if not df.empty else df
+    runs = df[df["status"] == RowStatus.OK] if not df.empty else df
     n_rows = len(runs)
-    not_run = int(df["status"].map(is_missing).sum()) if not df.empty else 0
+    not_run = int(df["status"].map(lambda v: RowStatus(v).missing).sum()) if not df.empty else 0
     seeds = sorted(set(runs["seeds"])) if n_rows else []
     t = float(runs["t_start_s"].max()) if n_rows else math.nan
     groups = ", ".join(f"*{g.label}* ({g.description})" for g in MC_GROUPS)

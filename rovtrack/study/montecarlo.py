@@ -28,6 +28,7 @@ import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -51,23 +52,39 @@ from rovtrack.study.tables import fmt, markdown_table
 
 #: file stems of the tables, by trajectory
 MC_TABLES = {traj: f"table_mc_{traj}" for traj in ("spiral", "sine")}
-NOT_RUN = "not run"
-#: the status of a group's row whose package is missing (``{}``: the package's pip name)
-SKIPPED = "skipped ({} not installed)"
 
 
-def missing_status(group: Group) -> str:
-    """The status of a row without results: ``not run``, or ``skipped (do-mpc not installed)``
-    when ``group.requires`` is not importable (its files cannot run here)."""
+class RowStatus(StrEnum):
+    """The ``status`` of a row of the tables (a ``str``: the CSV holds its value, and
+    ``RowStatus(value)`` reads it back, raising on any other)."""
+
+    PAPER = "paper"  # the paper's own number
+    OK = "ok"  # a group's results
+    NOT_RUN = "not run"  # no results in results/mc/
+    SKIPPED = "skipped"  # the group's package is not installed (the row's ``requires``)
+
+    @property
+    def missing(self) -> bool:
+        """A row without results."""
+        return self in (RowStatus.NOT_RUN, RowStatus.SKIPPED)
+
+
+def missing_row(group: Group) -> dict[str, str]:
+    """The status columns of a row without results: ``not run``, or ``skipped`` with
+    ``requires`` the pip name of ``group.requires`` when it is not importable (its files
+    cannot run here)."""
     if group.requires is not None and importlib.util.find_spec(group.requires) is None:
-        return SKIPPED.format(group.requires.replace("_", "-"))
-    return NOT_RUN
+        return {"status": RowStatus.SKIPPED, "requires": group.requires.replace("_", "-")}
+    return {"status": RowStatus.NOT_RUN, "requires": ""}
 
 
-def is_missing(status: str) -> bool:
-    """A row without results (:func:`missing_status`)."""
-    head, tail = SKIPPED.split("{}")
-    return status == NOT_RUN or (status.startswith(head) and status.endswith(tail))
+def status_text(status: str, requires: object = "") -> str:
+    """How a row's status reads in a table: ``skipped (do-mpc not installed)``, ``not run``, ..."""
+    st = RowStatus(status)
+    if st is RowStatus.SKIPPED:
+        package = requires if isinstance(requires, str) and requires else "a package"
+        return f"skipped ({package} not installed)"
+    return str(st)
 
 
 #: the statistics shown of a row, by metric
@@ -128,7 +145,7 @@ def row_stats(table: pd.DataFrame) -> dict[str, Any]:
     summ = summarise(table, ["seed"]).set_index("metric")
     first = summ.iloc[0]
     row: dict[str, Any] = {
-        "status": "ok", "runs": int(first["runs"]), "diverged": int(first["diverged"]),
+        "status": RowStatus.OK, "runs": int(first["runs"]), "diverged": int(first["diverged"]),
         "attitude_lost": int(first["attitude_lost"]), "errors": int(first["errors"]),
         "diverged_seeds": first["diverged_seeds"], "attitude_lost_seeds": first["attitude_lost_seeds"],
         "seeds": seeds_text(table["seed"].tolist()),
@@ -183,7 +200,7 @@ def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS
                      "crb_run": crb[1] if crb else ""}
             p_avg, p_rms = PAPER[(trajectory, cur, noisy)]
             rows.append(head | {"row": "paper", "variant": "", "scenario": "Long et al. (2021)",
-                                "status": "paper", "paper_average_m": p_avg, "paper_rms_m": p_rms}
+                                "status": RowStatus.PAPER, "paper_average_m": p_avg, "paper_rms_m": p_rms}
                         | extra)
             for g in groups:
                 if g.stems is not None and not any((pc := parse_stem(st)) is not None and pc[0] == case
@@ -199,7 +216,7 @@ def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS
                     base = head | {"row": label, "variant": variant,
                                    "scenario": f"{g.folder}/{stem}.yaml".removeprefix("./")} | extra
                     df = found[g.name].get(stem)
-                    rows.append(base | (row_stats(df) if df is not None else {"status": missing_status(g)}))
+                    rows.append(base | (row_stats(df) if df is not None else missing_row(g)))
     return pd.DataFrame(rows)
 
 
@@ -226,11 +243,12 @@ def mc_markdown(df: pd.DataFrame) -> str:
         last = case
         crb = fmt(r.crb_mean_m, 3) if r.noise == "with" and math.isfinite(r.crb_mean_m) else (
             "–" if r.noise == "without" else "not computed")
-        if r.status == "paper":
+        status = RowStatus(r.status)
+        if status is RowStatus.PAPER:
             rows.append([name, "paper (its average, whole run)", "–", "–", "–", "–",
                          fmt(r.paper_average_m, 3), "–", "–", crb])
-        elif is_missing(r.status):
-            rows.append([name, r.row, r.status, "", "", "", "", "", "", crb])
+        elif status.missing:
+            rows.append([name, r.row, status_text(status, r.requires), "", "", "", "", "", "", crb])
         else:
             n = r.err_mean_n if math.isfinite(r.err_mean_n) else 0
             worst = (f"{fmt(r.err_mean_worst, 3)} ({int(r.err_mean_worst_seed)})"

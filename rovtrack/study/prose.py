@@ -248,7 +248,7 @@ def honest_lines(tables: dict[str, pd.DataFrame]) -> list[str]:
             div = "every run diverges (or not) at the same time."
         else:
             div = "divergence differs: " + ", ".join(
-                f"{CURRENT_LABEL.get(str(r.current), r.current)} at t = "
+                f"{CURRENT_LABEL.get(str(r.current), str(r.current))} at t = "
                 f"{fmt(r.diverged_time_s_lit)} s with the term, "
                 f"{fmt(r.diverged_time_s_hon)} s without" for r in differ.itertuples()
             ) + "."

@@ -24,7 +24,7 @@ from rovtrack.sim.metrics import write_csv
 from rovtrack.study import world_figures
 from rovtrack.study.catalogue import EXAMPLE_BASES, EXAMPLES
 from rovtrack.study.loading import Run, as_float, load_run, usable, window_metrics
-from rovtrack.study.montecarlo import NOT_RUN
+from rovtrack.study.montecarlo import RowStatus
 from rovtrack.study.reproduce import group_stems
 from rovtrack.study.tables import fmt, markdown_table
 
@@ -106,7 +106,8 @@ def table(examples: list[Example]) -> pd.DataFrame:
         row: dict[str, Any] = {
             "example": ex.stem,
             "what": s.description if s is not None else "",
-            "status": NOT_RUN if m is None else ("diverged" if int(as_float(m.get("diverged"))) else "ok"),
+            "status": RowStatus.NOT_RUN if m is None
+            else ("diverged" if int(as_float(m.get("diverged"))) else "ok"),
             "seed": s.seed if s is not None else math.nan,
             "t_start_s": as_float(m.get("t_start")) if m else math.nan,
         }
@@ -132,8 +133,8 @@ def markdown(df: pd.DataFrame) -> str:
     rows = []
     r: Any
     for r in df.itertuples():
-        if r.status == NOT_RUN:
-            rows.append([f"`{r.example}`", r.what, NOT_RUN, "", "", "", "", ""])
+        if r.status == RowStatus.NOT_RUN:
+            rows.append([f"`{r.example}`", r.what, RowStatus.NOT_RUN, "", "", "", "", ""])
             continue
         div = _flag(r.diverged) + (f" (t = {r.diverged_time:g} s)" if r.diverged else "")
         rows.append([f"`{r.example}`", r.what, fmt(r.err_mean), fmt(r.err_max), fmt(r.thrust_peak),
@@ -173,8 +174,8 @@ def paragraph(ex: Example, row: Any) -> str:
     if s is not None and s.provenance.changes:
         text += f"Changes: {s.provenance.changes.rstrip('.')}. "
     text += _fault_text(s)
-    if row.status == NOT_RUN:
-        return text + f"*{NOT_RUN}* (no `{ex.name}/metrics.csv`; `make reproduce` runs it)."
+    if row.status == RowStatus.NOT_RUN:
+        return text + f"*{RowStatus.NOT_RUN}* (no `{ex.name}/metrics.csv`; `make reproduce` runs it)."
     sat = (f"the most saturated thruster (`thrust_{int(row.sat_thruster)}`) at its limit "
            f"{row.sat_frac_max:.3g} of the steps" if row.sat_frac_max > 0 else "no thruster at its limit")
     text += (f"Measured over t ≥ {row.t_start_s:g} s (metrics.csv): err_mean {fmt(row.err_mean)} m, "
@@ -191,7 +192,7 @@ def paragraph(ex: Example, row: Any) -> str:
     if ex.base:
         b = ex.base_run.metrics if ex.base_run is not None else None
         if b is None:
-            text += f" Its base `{ex.base}` is *{NOT_RUN}*."
+            text += f" Its base `{ex.base}` is *{RowStatus.NOT_RUN}*."
         else:
             be = as_float(b.get("err_mean"))
             bs = ex.base_run.scenario if ex.base_run is not None else None

@@ -142,8 +142,8 @@ class ReferenceTable:
         self._buf, self._eval = self._fn.buffer()
         self._vc = np.zeros(3)
         self.ff = np.zeros((n_ff, 6))  # the result (CasADi's (6, n) column-major)
-        self._buf.set_arg(3, memoryview(self._vc))  # type: ignore[arg-type]
-        self._buf.set_res(0, memoryview(self.ff))  # type: ignore[arg-type]
+        self._buf.set_arg(3, memoryview(self._vc))  # type: ignore[arg-type, call-arg]
+        self._buf.set_res(0, memoryview(self.ff))  # type: ignore[arg-type, call-arg]
         self._n = 0
         self._grow(n_rows)
 
@@ -180,9 +180,9 @@ class ReferenceTable:
         self._ensure(k + n)
         sl = slice(k, k + n)
         buf = self._buf
-        buf.set_arg(0, memoryview(self._ff_nu[sl]))  # type: ignore[arg-type]
-        buf.set_arg(1, memoryview(self._ff_R[sl]))  # type: ignore[arg-type]
-        buf.set_arg(2, memoryview(self._ff_base[sl]))  # type: ignore[arg-type]
+        buf.set_arg(0, memoryview(self._ff_nu[sl]))  # type: ignore[arg-type, call-arg]
+        buf.set_arg(1, memoryview(self._ff_R[sl]))  # type: ignore[arg-type, call-arg]
+        buf.set_arg(2, memoryview(self._ff_base[sl]))  # type: ignore[arg-type, call-arg]
         self._vc[:] = v_c[:3]
         self._eval()
         return self.ff

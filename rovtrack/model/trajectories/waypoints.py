@@ -46,6 +46,7 @@ from functools import cached_property
 from typing import Annotated, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field, field_validator, model_validator
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator
 
@@ -77,7 +78,7 @@ class Section:
     path: CubicHermiteSpline  # s -> p (3)
     profile: SpeedProfile
     heading: PchipInterpolator  # s -> psi
-    knots: Array  # sample index of each of its waypoints
+    knots: NDArray[np.intp]  # sample index of each of its waypoints
 
     def evaluate(self, tau: Array) -> tuple[Array, ...]:
         """``(p, dp/dt, d2p/dt2, psi, dpsi/dt, d2psi/dt2)`` at the times ``tau`` from its start."""
@@ -88,7 +89,7 @@ class Section:
                 h, dh * sd, ddh * sd**2 + dh * sdd)
 
 
-def _samples(u: Array) -> tuple[Array, Array]:
+def _samples(u: Array) -> tuple[Array, NDArray[np.intp]]:
     """The parameter samples of a section with knots ``u`` and each knot's sample index."""
     step = max(SAMPLE_STEP, u[-1] / MAX_SAMPLES)
     parts, knots, n = [], [0], 0
@@ -97,7 +98,7 @@ def _samples(u: Array) -> tuple[Array, Array]:
         parts.append(np.linspace(a, b, k + 1)[:-1])
         n += k
         knots.append(n)
-    return np.concatenate([*parts, u[-1:]]), np.array(knots)
+    return np.concatenate([*parts, u[-1:]]), np.array(knots, dtype=np.intp)
 
 
 def _headings(s: Array, tangent: Array, held: float) -> PchipInterpolator:
