@@ -128,14 +128,18 @@ def test_diverged_runs_are_counted_not_averaged(done):
 
 def test_crb_of_the_noisy_config_only(done):
     out, configs, _ = done
-    s = pd.read_csv(out / "compare.csv").groupby("config", sort=False)["crb"].first()
+    table = pd.read_csv(out / "compare.csv").groupby("config", sort=False)
+    s, track = table["crb"].first(), table["crb_track"].first()
     assert math.isnan(s["tuned_spiral_random_clean"])  # clean: no floor
+    assert math.isnan(track["tuned_spiral_random_clean"])
     # the lowest seed that did not diverge, its log, the unknown-start bound over t >= 1 s
     scen = load_scenario(configs[0], ["sim.duration=6", "metrics.t_start=1", "seed=3"])
     b = crb_series(read_h5(out / "tuned_spiral_random" / "seed_3" / "log.h5"), scen)
-    assert s["tuned_spiral_random"] == pytest.approx(float(np.mean(b["mean"][b["t"] >= 1.0])),
-                                                     rel=1e-9)
-    assert 0 < s["tuned_spiral_random"] < 1.0  # noise std 0.3-0.4 m per axis
+    w = b["t"] >= 1.0
+    assert s["tuned_spiral_random"] == pytest.approx(float(np.mean(b["mean"][w])), rel=1e-9)
+    assert track["tuned_spiral_random"] == pytest.approx(float(np.mean(b["track_mean"][w])), rel=1e-9)
+    assert 0 < s["tuned_spiral_random"] < track["tuned_spiral_random"] < 1.0  # noise std 0.3-0.4 m
+    assert "tracking floor [m]" in (out / "compare.md").read_text()
 
 
 def test_rerun_skips_and_resumes(done):

@@ -1,7 +1,10 @@
 """The estimation floor (rovtrack.study.crb): on a linear model the recursion is the
 Kalman filter's covariance and the information filter's inverse; the Gaussian mean-norm is
 its closed forms and a Monte Carlo draw; on the real model the bound lies below the EKF's
-actual error over a Monte Carlo of a short run."""
+actual error over a Monte Carlo of a short run. The tracking floor: on a linear model the
+certainty-equivalent deadbeat controller attains it over a Monte Carlo, a slower causal
+controller stays above it, and a controller fed the true state (not causal in the data) beats
+it."""
 
 from __future__ import annotations
 
@@ -18,7 +21,13 @@ from rovtrack.config import load_scenario
 from rovtrack.estimation.ekf import Ekf, EkfConfig
 from rovtrack.model.exact import ExactModel
 from rovtrack.model.vehicle import RovModel
-from rovtrack.study.crb import crb_covariances, crb_for_run, crb_series, gaussian_norm_mean
+from rovtrack.study.crb import (
+    crb_covariances,
+    crb_for_run,
+    crb_series,
+    gaussian_norm_mean,
+    predicted_covariances,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 TUNED = ROOT / "configs" / "tuned"
@@ -60,6 +69,73 @@ def test_recursion_is_the_kalman_covariance_and_the_information_filter(
             np.testing.assert_allclose(np.linalg.inv(J), got[k], rtol=1e-7, atol=1e-10)
             if k < n - 1:
                 J = np.linalg.inv(Q[k] + F[k] @ np.linalg.inv(J) @ F[k].T) + HRH
+
+
+def _tracking_monte_carlo(gain: str, M: int = 4000, n: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """A damped double integrator (position, velocity; dt 0.5 s) driven by white acceleration
+    noise, its position measured with std 0.3 m, tracking ``r(t) = sin(0.3 t)``; M runs at
+    once. ``gain``: ``deadbeat`` puts the predicted position ``E[p_{k+1} | y_0..y_k]`` (a
+    Kalman filter) on ``r_{k+1}``; ``pd`` a PD law on the same estimate; ``truth`` the deadbeat
+    law on the true state. Returns the per-step tracking MSE (n) and the floor (n)."""
+    dt, tau_d = 0.5, 5.0
+    F = np.array([[1.0, dt], [0.0, 1.0 - dt / tau_d]])
+    B = np.array([0.5 * dt * dt, dt])
+    Q = np.diag([0.0, 0.05**2])  # singular: noise on the velocity only
+    H = np.array([[1.0, 0.0]])
+    R = np.array([[0.09]])
+    P0 = np.diag([0.04, 0.01])
+    Fs = np.array([F] * (n - 1))
+    floor = predicted_covariances(Fs, Q, crb_covariances(Fs, Q, H, R, np.linalg.inv(P0)))[:, 0, 0]
+    rng = np.random.default_rng(11)
+    x = rng.multivariate_normal(np.zeros(2), P0, M)
+    xh, P = np.zeros((M, 2)), P0.copy()
+    r = np.sin(0.3 * dt * np.arange(n))
+    mse = np.full(n, np.nan)
+    for k in range(n):
+        if k:
+            mse[k] = np.mean((x[:, 0] - r[k]) ** 2)
+        y = x[:, 0] + 0.3 * rng.standard_normal(M)
+        K = P @ H.T / (H @ P @ H.T + R)  # update with y_k (filter form)
+        xh = xh + (y - xh[:, 0])[:, None] * K.T
+        P = (np.eye(2) - K @ H) @ P
+        src = x if gain == "truth" else xh
+        if gain == "pd":
+            u = 0.4 * (r[min(k + 1, n - 1)] - src[:, 0]) - 0.8 * src[:, 1]
+        else:  # deadbeat: (F src + B u)_p = r_{k+1}
+            u = (r[min(k + 1, n - 1)] - (src @ F.T)[:, 0]) / B[0]
+        x = x @ F.T + np.outer(u, B) + np.outer(rng.standard_normal(M), [0.0, 0.05])
+        xh = xh @ F.T + np.outer(u, B)
+        P = F @ P @ F.T + Q
+    return mse, floor
+
+
+def test_tracking_floor_is_attained_by_deadbeat_and_bounds_causal_controllers() -> None:
+    mse, floor = _tracking_monte_carlo("deadbeat")
+    assert math.isnan(floor[0]) and np.all(floor[1:] > 0)
+    # 4000 runs: a variance within about +-2.2 % (1 sigma) per step
+    np.testing.assert_allclose(mse[1:], floor[1:], rtol=0.1)
+    assert mse[1:].mean() / floor[1:].mean() == pytest.approx(1.0, abs=0.03)
+    slow, _ = _tracking_monte_carlo("pd")
+    assert np.all(slow[5:] >= 0.9 * floor[5:]) and slow[5:].mean() > 1.5 * floor[5:].mean()
+    # fed the true state the same law puts p_{k+1} on r_{k+1} exactly (the noise enters the
+    # velocity): the floor is what the data leave unknown, not what the force can do
+    cheat, _ = _tracking_monte_carlo("truth")
+    assert np.max(cheat[1:]) < 1e-20 < floor[1:].min()
+
+
+def test_predicted_covariances_is_one_kalman_prediction(rng: np.random.Generator) -> None:
+    nz, n = 5, 12
+    F = np.array([expm(0.3 * rng.standard_normal((nz, nz))) for _ in range(n - 1)])
+    G = rng.standard_normal((nz, 2))
+    Q = 0.02 * G @ G.T
+    H = np.eye(nz)[:2]
+    P = crb_covariances(F, Q, H, 0.1 * np.eye(2), np.eye(nz))
+    pred = predicted_covariances(F, Q, P)
+    assert np.all(np.isnan(pred[0]))
+    for k in range(1, n):
+        np.testing.assert_allclose(pred[k], F[k - 1] @ P[k - 1] @ F[k - 1].T + Q, rtol=1e-12, atol=1e-14)
+        # the prediction is never better than the filtered bound after the update at k
+        assert np.linalg.eigvalsh(pred[k] - P[k]).min() >= -1e-12
 
 
 def test_gaussian_norm_mean_closed_forms_and_monte_carlo() -> None:

@@ -27,16 +27,21 @@ def test_skipped_and_missing_rows_print_their_status(
         {"row": "dompc", "status": "skipped", "requires": "do-mpc", **missing},
         {"row": "pid", "status": "not run", **missing},
     ]
+    bounds = {"crb_mean_m": 0.067, "crb_track_m": 0.071}
+    lost = {"crb_mean_m": nan, "crb_track_m": nan}  # every run of the case rolled over
     for stem in MC_TABLES.values():
-        df = pd.DataFrame([{"current": "none", "noise": "with", "crb_mean_m": 0.067, **r} for r in rows])
+        df = pd.DataFrame([{"current": "none", "noise": "with", **bounds, **r} for r in rows]
+                          + [{"current": "random", "noise": "with", **lost, **r} for r in rows]
+                          + [{"current": "random", "noise": "with", "row": "improved (trackable)",
+                              "status": "ok", **stats, "crb_mean_m": 0.09, "crb_track_m": 0.1}])
         df.to_csv(tmp_path / f"{stem}.csv", index=False)
     out = load_tool("improved_table").main(tmp_path)
-    line = out.splitlines()[2]
-    cells = [c.strip() for c in line.strip("|").split("|")]
-    header = [c.strip() for c in out.splitlines()[0].strip("|").split("|")]
-    cell = dict(zip(header, cells, strict=True))
+    lines = [[c.strip() for c in line.strip("|").split("|")] for line in out.splitlines()]
+    cell, other = (dict(zip(lines[0], lines[i], strict=True)) for i in (2, 3))
     assert cell["paper (whole run)"] == "0.1"
     assert cell["**improved**: mean [95 % CI]; worst (seed)"] == (
         "**0.075** [0.069, 0.082]; 0.12 (112) (1 of 20 div./att. lost)")
     assert cell["dompc"] == "skipped (do-mpc not installed)" and cell["pid"] == "not run"
-    assert cell["CRB"] == "0.067" and cell["honest"] == "–"
+    assert cell["CRB"] == "0.067" and cell["tracking floor"] == "0.071" and cell["honest"] == "–"
+    # no bound along a rolled-over run: the trackable variant's, marked
+    assert other["CRB"] == "0.09 (trackable)" and other["tracking floor"] == "0.1 (trackable)"

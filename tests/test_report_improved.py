@@ -289,9 +289,13 @@ def test_crb_beside_the_noisy_rows_cached(tmp_path: Path) -> None:
     df = mc_table(tmp_path, "spiral")
     run = load_run(tmp_path / "improved_spiral_none", "improved_spiral_none")
     assert run.log is not None and run.scenario is not None
-    want = crb_for_run(run.log, run.scenario, 1.0)["crb_mean_known"]
+    bound = crb_for_run(run.log, run.scenario, 1.0)
+    want = bound["crb_mean_known"]
     noisy_none = df[(df.current == "none") & (df.noise == "with")]
     assert len(noisy_none) > 2 and np.allclose(noisy_none.crb_mean_m, want, rtol=1e-12)
+    # the tracking floor beside it: the one-step-ahead bound, never below the estimation floor
+    assert np.allclose(noisy_none.crb_track_m, bound["track_floor_mean_known"], rtol=1e-12)
+    assert (noisy_none.crb_track_m > noisy_none.crb_mean_m).all()
     assert set(noisy_none.crb_run) == {"improved_spiral_none"}
     assert df[df.noise == "without"].crb_mean_m.isna().all()
     cache = tmp_path / "improved_spiral_none" / CACHE_FILE
@@ -300,3 +304,38 @@ def test_crb_beside_the_noisy_rows_cached(tmp_path: Path) -> None:
     cache.write_text(json.dumps(obj))
     again = mc_table(tmp_path, "spiral")
     assert (again[(again.current == "none") & (again.noise == "with")].crb_mean_m == 123.0).all()
+
+
+def test_no_bound_along_a_rolled_over_run_and_a_variant_row_has_its_own(tmp_path: Path) -> None:
+    """A case whose every run lost the attitude in the window has no bound (``not computed``:
+    a bound along a roll-over is no floor of tracking the reference); a variant row
+    (``_trackable``, another scenario) carries the bound along its own scenario's run."""
+    from rovtrack.sim.log import read_h5, write_h5
+    from rovtrack.study.crb import crb_for_run
+    from rovtrack.study.loading import load_run
+
+    names = ("improved_sine_none", "improved_sine_none_trackable")
+    jobs = [j for j in reproduce.single_jobs(CONFIGS, overrides=["sim.duration=3"]) if j.name in names]
+    assert sorted(r.status for r in reproduce.reproduce(jobs, tmp_path, n_workers=1)) == ["ran", "ran"]
+    path = tmp_path / "improved_sine_none" / "log.h5"
+    log = read_h5(path)
+    log.x[log.t.size // 2:, 3] = 2.0  # rolled over (2 rad) from 1.5 s
+    write_h5(log, path)
+    for stem in ("sine_none", "sine_none_trackable"):
+        (tmp_path / "mc" / "improved" / stem).mkdir(parents=True)
+        fake = _fake_table([100, 101], ["ok", "ok"], [0.1, 0.2], [0, 0]).assign(t_start=1.0)
+        metrics.write_csv(fake, tmp_path / "mc" / "improved" / stem / "metrics.csv")
+    df = mc_table(tmp_path, "sine")
+    case = df[(df.current == "none") & (df.noise == "with")]
+    plain, variant = case[case.variant.fillna("") == ""], case[case.variant == "trackable"]
+    assert len(plain) > 2 and plain.crb_mean_m.isna().all() and plain.crb_track_m.isna().all()
+    assert set(plain.crb_run.fillna("")) == {""}
+    run = load_run(tmp_path / names[1], names[1])
+    assert run.log is not None and run.scenario is not None
+    want = crb_for_run(run.log, run.scenario, 1.0)
+    assert list(variant.crb_run) == [names[1]]
+    assert variant.crb_mean_m.iloc[0] == pytest.approx(want["crb_mean_known"], rel=1e-12)
+    assert variant.crb_track_m.iloc[0] == pytest.approx(want["track_floor_mean_known"], rel=1e-12)
+    md = mc_markdown(df)
+    line = next(x for x in md.splitlines() if "no current, with noise" in x)  # its paper row
+    assert line.rstrip(" |").endswith("not computed")

@@ -6,7 +6,10 @@
 One line per case: the paper's average (whole run), then each group's mean ``err_mean`` over
 the Monte Carlo window (t >= 30 s) of the seeds that neither diverged nor lost the attitude
 (``table_mc_*.csv``: study/montecarlo.py), the improved row with its 95 % BCa interval and
-worst seed, and the case's Cramer-Rao bound. "x of n div./att. lost": seeds left out.
+worst seed, the case's Cramer-Rao bound (estimation floor, beside ``|p_hat - p|``) and its
+tracking floor (the one-step-ahead bound no causal controller beats, beside ``err_mean``;
+study/crb.py); where every run of the case rolled over (the literal noisy sine) the trackable
+variant's, marked ``(trackable)``. "x of n div./att. lost": seeds left out.
 """
 
 from __future__ import annotations
@@ -44,6 +47,20 @@ def _cell(r: Any, full: bool = False) -> str:
     return s + (f" ({left})" if bad else "")
 
 
+def _bound(g: pd.DataFrame, noise: str, column: str) -> str:
+    """The case's bound (the paper row's); where every run of the case rolled over (none), the
+    trackable variant's, marked."""
+    if noise != "with" or column not in g:
+        return "–"
+    value = float(g[column].iloc[0])
+    if math.isfinite(value):
+        return _f(value)
+    variant = g[g.row == "improved (trackable)"]
+    if len(variant) and math.isfinite(float(variant[column].iloc[0])):
+        return f"{_f(float(variant[column].iloc[0]))} (trackable)"
+    return "not computed"
+
+
 #: the table's columns: (row label of table_mc_*.csv, column header, with CI and worst seed)
 COLUMNS = (
     ("paper", "paper (whole run)", False), ("literal", "literal", False), ("honest", "honest", False),
@@ -55,15 +72,15 @@ COLUMNS = (
 
 
 def main(report: Path) -> str:
-    rows = ["| case | " + " | ".join(h for _, h, _ in COLUMNS) + " | CRB |",
-            "|---" * (len(COLUMNS) + 2) + "|"]
+    rows = ["| case | " + " | ".join(h for _, h, _ in COLUMNS) + " | CRB | tracking floor |",
+            "|---" * (len(COLUMNS) + 3) + "|"]
     for traj, stem in MC_TABLES.items():
         df = pd.read_csv(report / f"{stem}.csv")
         for (cur, noise), g in df.groupby(["current", "noise"], sort=False):
             by = {r.row: r for r in g.itertuples()}
-            crb = _f(float(g.crb_mean_m.iloc[0])) if noise == "with" else "–"
+            crb, floor = (_bound(g, noise, c) for c in ("crb_mean_m", "crb_track_m"))
             cells = [_cell(by.get(n), full) for n, _, full in COLUMNS]
-            rows.append(f"| {traj}, {cur}, {noise} noise | " + " | ".join(cells) + f" | {crb} |")
+            rows.append(f"| {traj}, {cur}, {noise} noise | " + " | ".join(cells) + f" | {crb} | {floor} |")
     return "\n".join(rows)
 
 

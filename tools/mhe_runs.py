@@ -1,6 +1,7 @@
 """Monte Carlo of the improved noisy spirals with an estimator (docs/mhe.md): per seed the
-tracking metrics (t >= 30 s), the estimator's own position error and the causal Cramer-Rao
-bound with the known start along the run; one CSV row per run, then a summary.
+tracking metrics (t >= 30 s), the estimator's own position error, the causal Cramer-Rao
+bound with the known start along the run and its tracking floor (the one-step-ahead bound on
+|p - p_d|, rovtrack.study.crb); one CSV row per run, then a summary.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python tools/mhe_runs.py OUT.csv CONFIG [--set K=V ...]
         [--seeds 100:120 | a,b,c] [--no-crb]
@@ -38,11 +39,12 @@ def main() -> None:
         if a.no_crb or log.diverged:
             e = np.linalg.norm(log.x_hat[:, :3] - log.x[: log.n, :3], axis=1)[log.t >= 30.0 - 1e-9]
             row.update(est_err_mean=float(e.mean()) if e.size else math.nan, crb_mean_known=math.nan,
-                       crb_mean_unknown=math.nan)
+                       crb_mean_unknown=math.nan, track_floor_mean_known=math.nan)
         else:
             c = crb_for_run(log, s, 30.0)
             row.update(est_err_mean=c["est_err_mean"], crb_mean_known=c["crb_mean_known"],
-                       crb_mean_unknown=c["crb_mean_unknown"])
+                       crb_mean_unknown=c["crb_mean_unknown"],
+                       track_floor_mean_known=c["track_floor_mean_known"])
         rows.append(row)
         print(row, flush=True)
     a.out.parent.mkdir(parents=True, exist_ok=True)
@@ -58,7 +60,9 @@ def main() -> None:
           f"attitude lost {sum(bool(r['attitude_lost']) for r in rows)}; err_mean {em.mean():.3g}, worst "
           f"{worst['err_mean'] if worst else math.nan:.3g} (seed {worst['seed'] if worst else -1}); est_err "
           f"{np.mean([r['est_err_mean'] for r in ok]):.3g}, CRB known {crb:.4f}, "
-          f"ratio {np.nanmean([r['est_err_mean'] / r['crb_mean_known'] for r in ok]):.2f}; step median "
+          f"ratio {np.nanmean([r['est_err_mean'] / r['crb_mean_known'] for r in ok]):.2f}; tracking floor "
+          f"{np.nanmean([r['track_floor_mean_known'] for r in ok]):.4f}, err_mean / floor "
+          f"{np.nanmean([r['err_mean'] / r['track_floor_mean_known'] for r in ok]):.2f}; step median "
           f"{1e6 * np.median([r['step_time_median'] for r in rows]):.0f} us")
 
 

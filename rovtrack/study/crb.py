@@ -1,5 +1,6 @@
-"""The estimation floor of a run: the causal (filtering) Cramer-Rao bound on the position
-error, from the run's own true trajectory (docs/ekf.md).
+"""The estimation and tracking floors of a run: the causal (filtering) Cramer-Rao bound on the
+position estimation error, and its one-step-ahead form, a bound on the tracking error of any
+causal controller; both from the run's own true trajectory (docs/ekf.md).
 
 The world of a run is ``z_{k+1} = f(z_k, tau_k) + w_k``, ``y_k = H z_k + v_k`` with the exact
 model ``f`` (:class:`~rovtrack.model.exact.ExactModel`: the plant's own step), the applied
@@ -50,6 +51,23 @@ What is reported of the 3x3 position block ``P_p`` of ``J_k^-1``:
   measured mean error (``err`` of ``|x_hat - x|``). Not a strict bound on ``E |e_p|`` for every
   error distribution (the CRB bounds second moments); it is for a Gaussian error, the
   efficient estimator's.
+
+**The tracking floor** (``track_*``). In the filter form the force ``tau_k`` is chosen from
+``y_0..y_k`` and held over ``[t_k, t_{k+1})``, so the next position ``p_{k+1} = f_p(x_k, tau_k)``
+is decided by data up to ``k``; the reference ``p_ref`` is known in advance. For any causal
+controller ``c_k = p_ref(k+1) - E[p_{k+1} | y_0..y_k]`` is a function of those data, the cross
+term of ``p_{k+1} - p_ref(k+1) = (p_{k+1} - E[p_{k+1} | y_0..y_k]) - c_k`` has zero mean, and::
+
+    E |p_{k+1} - p_ref(k+1)|^2 >= E |p_{k+1} - E[p_{k+1} | y_0..y_k]|^2 >= trace P_p(k+1|k)
+
+with ``P(k+1|k) = F_k J_k^-1 F_k^T + Q_k`` the bound on predicting ``z_{k+1}`` from ``y_0..y_k``
+(the first term of the recursion above, :func:`predicted_covariances`). It is the estimation
+floor plus what the state moves, unseen, in one control step: no controller acting at the
+control rate tracks better, whatever its gains or bounds (bounds on ``tau`` or its increments
+only raise the floor). On a linear model with unbounded ``tau`` acting on the position the
+certainty-equivalent deadbeat controller attains it (tests/test_crb.py). Reported like the
+estimation floor: ``track_rms`` a lower bound on the RMS tracking error, ``track_mean`` the
+Gaussian mean-norm proxy set beside ``err_mean``; at ``k = 0`` (nothing decided the start) NaN.
 """
 
 from __future__ import annotations
@@ -115,6 +133,20 @@ def crb_covariances(
     return out
 
 
+def predicted_covariances(F: Array | Sequence[Array], Q: Array | Sequence[Array], P: Array) -> Array:
+    """The one-step-ahead bounds ``P(k|k-1) = F_{k-1} P_{k-1} F_{k-1}^T + Q_{k-1}`` (``n``, nz,
+    nz) from the filtered bounds ``P`` (``n``, nz, nz) of :func:`crb_covariances` and its
+    ``n - 1`` transitions ``F``, ``Q``; row 0 (no data before the start) is NaN."""
+    F = np.asarray(F, dtype=np.float64)
+    Q = np.asarray(Q, dtype=np.float64)
+    Qs = np.broadcast_to(Q, F.shape) if Q.ndim == 2 else Q
+    out = np.full(P.shape, np.nan)
+    if len(F):
+        pred = F @ P[:-1] @ F.transpose(0, 2, 1) + Qs
+        out[1:] = 0.5 * (pred + pred.transpose(0, 2, 1))
+    return out
+
+
 def gaussian_norm_mean(cov: Array) -> float:
     """``E |e|`` for ``e ~ N(0, cov)``, by the one-dimensional integral (for eigenvalues
     ``l_i`` of ``cov``, from ``|e| = (4 pi)^-1/2 int_0^inf (1 - exp(-s |e|^2)) s^-3/2 ds``)::
@@ -166,7 +198,9 @@ def crb_series(
     J_prior: Array | None = None,
 ) -> dict[str, Array]:
     """The bound at every logged step of ``log``: ``t`` (n), ``P_pos`` (n, 3, 3) the position
-    block of ``J_k^-1``, ``rms`` (n) ``sqrt(trace P_pos)``, ``mean`` (n) ``E|N(0, P_pos)|``.
+    block of ``J_k^-1``, ``rms`` (n) ``sqrt(trace P_pos)``, ``mean`` (n) ``E|N(0, P_pos)|``;
+    the tracking floor ``track_P_pos``, ``track_rms``, ``track_mean`` (n), the same of the
+    one-step-ahead ``P(k|k-1)`` (NaN at ``k = 0``).
 
     The trajectory is the log's true states ``x[0..n-1]``, forces ``tau`` and inertial
     current (the Jacobians of the exact model there); ``P0`` (12) the known-start variances
@@ -202,11 +236,15 @@ def crb_series(
         J0 = np.array(J_prior, dtype=np.float64)
     P = crb_covariances(F, Q, H, R, J0) if n else np.zeros((0, nz, nz))
     P_pos = P[:, :3, :3]
+    T_pos = predicted_covariances(F, Q, P)[:, :3, :3]
     return {
         "t": log.t[:n].copy(),
         "P_pos": P_pos,
         "rms": np.sqrt(np.trace(P_pos, axis1=1, axis2=2)),
         "mean": np.array([gaussian_norm_mean(p) for p in P_pos]),
+        "track_P_pos": T_pos,
+        "track_rms": np.sqrt(np.trace(T_pos, axis1=1, axis2=2)),
+        "track_mean": np.array([math.nan] * min(n, 1) + [gaussian_norm_mean(p) for p in T_pos[1:]]),
     }
 
 
@@ -217,23 +255,34 @@ def crb_for_run(
     """The run's bound beside its estimator's error, averaged over ``t >= t_start``.
 
     Keys: ``crb_mean_unknown`` / ``crb_rms_unknown`` (the initial state unknown),
-    ``crb_mean_known`` / ``crb_rms_known`` (the known start, ``P0``), and the log's own
-    position estimation error ``|p_hat - p|``: ``est_err_mean``, ``est_err_rms``; ``t_start``.
+    ``crb_mean_known`` / ``crb_rms_known`` (the known start, ``P0``), the tracking floor
+    ``track_floor_mean_*`` / ``track_floor_rms_*`` (the module's docstring) with the same two
+    priors, the log's own position estimation error ``|p_hat - p|``: ``est_err_mean``,
+    ``est_err_rms``, and its tracking error ``|p_ref - p|`` at the same steps (``err_mean`` of
+    the metrics but without the final state): ``track_err_mean``, ``track_err_rms``; ``t_start``.
     """
     out: dict[str, float] = {"t_start": t_start}
-    w = log.t >= t_start - 1e-9
+    n = log.n
+    w = log.t[:n] >= t_start - 1e-9
+    wt = w & (np.arange(n) > 0)
     for prior in ("unknown", "known"):
         s = crb_series(log, scenario, prior=prior, current=current, P0=P0)
         out[f"crb_mean_{prior}"] = float(np.mean(s["mean"][w])) if w.any() else math.nan
         out[f"crb_rms_{prior}"] = float(np.sqrt(np.mean(s["rms"][w] ** 2))) if w.any() else math.nan
-    e = np.linalg.norm(log.x_hat[: log.n, :3] - log.x[: log.n, :3], axis=1)[w]
-    out["est_err_mean"] = float(np.mean(e)) if e.size else math.nan
-    out["est_err_rms"] = float(np.sqrt(np.mean(e**2))) if e.size else math.nan
+        out[f"track_floor_mean_{prior}"] = float(np.mean(s["track_mean"][wt])) if wt.any() else math.nan
+        out[f"track_floor_rms_{prior}"] = (float(np.sqrt(np.mean(s["track_rms"][wt] ** 2))) if wt.any()
+                                           else math.nan)
+    for key, other in (("est_err", log.x_hat[:n, :3]), ("track_err", log.ref[:n, :3])):
+        e = np.linalg.norm(other - log.x[:n, :3], axis=1)[w]
+        out[f"{key}_mean"] = float(np.mean(e)) if e.size else math.nan
+        out[f"{key}_rms"] = float(np.sqrt(np.mean(e**2))) if e.size else math.nan
     return out
 
 
 #: the cache of :func:`cached_crb`, beside the run's ``log.h5``
 CACHE_FILE = "crb.json"
+#: part of the cache key: a cache written before the tracking floor is computed again
+CACHE_VERSION = "track-floor"
 
 
 def cached_crb(folder: Path, log: SimLog, scenario: Scenario, t_start: float = 30.0) -> dict[str, float]:
@@ -243,7 +292,7 @@ def cached_crb(folder: Path, log: SimLog, scenario: Scenario, t_start: float = 3
     rec = resume.read(folder / "run.json")
     stat = (folder / "log.h5").stat()
     key = rec.key if rec is not None else f"{stat.st_size}:{stat.st_mtime_ns}"
-    key = f"{key}|t_start={t_start:g}"
+    key = f"{key}|t_start={t_start:g}|{CACHE_VERSION}"
     cache = folder / CACHE_FILE
     try:
         obj = json.loads(cache.read_text())

@@ -73,10 +73,13 @@ def build_section(results: Path, out: Path, formats: tuple[str, ...], doc_link: 
         L.append(f"### {title}: paper, literal, honest, tuned, improved, ideal estimator\n")
         L.append(md[traj] + "\n")
         df = sec.tables[traj]
-        along = df[(df.row == "paper") & (df.crb_run != "")] if "crb_run" in df else df.iloc[:0]
+        bound_runs = df.crb_run.fillna("") if "crb_run" in df else None
+        along = (df[((df.row == "paper") | (df.variant.fillna("") != "")) & (bound_runs != "")]
+                 if bound_runs is not None else df.iloc[:0])
         if len(along):
-            L.append("CRB along the run: " + "; ".join(
-                f"{r.current} current: `{r.crb_run}`" for r in along.itertuples()) + ".\n")
+            named = [f"{r.current} current" + (f" ({r.variant})" if isinstance(r.variant, str) and r.variant
+                                               else "") + f": `{r.crb_run}`" for r in along.itertuples()]
+            L.append("Bounds along the run: " + "; ".join(named) + ".\n")
         csv = f"{MC_TABLES[traj]}.csv"
         L.append(f"CSV (every statistic, the seeds left out): [{csv}]({csv}).\n")
     for g, specs in figs.items():
@@ -140,7 +143,11 @@ def intro(dfs: dict[str, pd.DataFrame], doc_link: str) -> str:
         f"t ≥ {t:g} s and over the whole run (t ≥ 0, the window of the paper's average). "
         "*CRB*: the causal Cramer-Rao bound on the position estimation error with the known "
         "start (`study/crb.py`), along the named run of the case, over the same window: the "
-        "floor of any estimator, beside every noisy row. The ideal-estimator rows are an "
+        "floor of any estimator, beside every noisy row; *tracking floor*: its one-step-ahead "
+        "form, the floor of any causal controller's err_mean (the position at the next "
+        "control instant is decided by the data up to now). Along a run of the case that "
+        "tracked the reference (a `_trackable` row: along its own scenario's run); *not "
+        "computed* where every run of the case rolled over. The ideal-estimator rows are an "
         "oracle (the true state and current), a reference point, not a result. Metres.\n"
     )
 
@@ -204,6 +211,10 @@ def difference(dfs: dict[str, pd.DataFrame], scenario: Scenario | None) -> str:
                 txt += f" beside an estimation floor (CRB) of {_span(crb)} m"
                 if kept.any():
                     txt += f", {_span(n.err_mean_mean / n.crb_mean_m)} times it"
+            floor = n.crb_track_m[n.crb_track_m.notna()] if "crb_track_m" in n else crb.iloc[:0]
+            if len(floor) and kept.any():
+                txt += (f", and a tracking floor (the one-step-ahead bound no causal controller "
+                        f"beats) of {_span(floor)} m, {_span(n.err_mean_mean / n.crb_track_m)} times it")
             if lost:
                 txt += f"; {lost} of {runs} runs diverged or lost the attitude"
             S.append(txt + ".")

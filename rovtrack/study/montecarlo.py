@@ -18,7 +18,11 @@ cases only) has rows only for those.
 A stem with more than its case in its name (``sine_none_clean_trackable``) is one more row,
 labelled with the rest (``improved (trackable)``).
 
-Noisy rows carry the causal Cramer-Rao bound of the case (:func:`case_crb`).
+Noisy rows carry the causal Cramer-Rao bound of the case (:func:`case_crb`) and its tracking
+floor (``crb_track_m``: the one-step-ahead bound on ``|p - p_d|`` of any causal controller,
+:mod:`rovtrack.study.crb`), both with the known start, along a run of the case that tracked
+the reference (a variant row: along its own scenario's run); ``not computed`` where every such
+run rolled over.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from typing import Any
 import pandas as pd
 
 from rovtrack.experiment.sweep.tables import summarise
+from rovtrack.sim import metrics
 from rovtrack.study.catalogue import (
     CASE_PATTERN,
     CURRENT_LABEL,
@@ -47,7 +52,7 @@ from rovtrack.study.catalogue import (
     Group,
 )
 from rovtrack.study.crb import cached_crb
-from rovtrack.study.loading import Run, load_run, usable
+from rovtrack.study.loading import load_run, usable
 from rovtrack.study.tables import fmt, markdown_table
 
 #: file stems of the tables, by trajectory
@@ -160,26 +165,37 @@ def row_stats(table: pd.DataFrame) -> dict[str, Any]:
     return row
 
 
-def case_crb(results: Path, case: McCase, t_start: float) -> tuple[dict[str, float], str] | None:
-    """The case's bound (crb.py, cached) along a single-seed run of it: a group's
-    ``<group>_<stem>``, the tuned run, the honest, the literal one, in this order; the first
-    that neither diverged nor lost the attitude, else the first that exists (its name is
-    returned: a bound along a run that rolls over is that run's)."""
-    names = [f"{g.name}_{case.stem}" for g in MC_GROUPS if g.single_seed is not None]
-    names += [TUNED_PREFIX + case.stem, case.stem + HONEST_SUFFIX, case.stem]
-    found = []
+def case_crb(results: Path, case: McCase, t_start: float,
+             variant: str = "") -> tuple[dict[str, float], str] | None:
+    """The case's bounds (crb.py, cached) along a single-seed run of its scenario that tracked
+    the reference: a group's ``<group>_<stem>``, then the tuned, the honest and the literal run,
+    in this order; for a ``variant`` row (``trackable``: another scenario) the group's
+    ``<group>_<stem>_<variant>`` alone. The first that neither diverged nor lost the attitude
+    (after ``t_start``, the tables' window: a single-seed run's own metrics are over the whole
+    run), with its name; None if there is none: a bound along a run that rolled over is not a floor
+    of tracking the reference (the sine on the literal plant: every run rolls over)."""
+    suffix = f"_{variant}" if variant else ""
+    names = [f"{g.name}_{case.stem}{suffix}" for g in MC_GROUPS if g.single_seed is not None]
+    if not variant:
+        names += [TUNED_PREFIX + case.stem, case.stem + HONEST_SUFFIX, case.stem]
     for name in names:
         folder = results / name
         if not (folder / "log.h5").is_file():
             continue
         run = load_run(folder, name)
-        if usable(run) and run.log is not None and run.scenario is not None:
-            found.append(run)
-    good = [r for r in found if not r.diverged and not int((r.metrics or {}).get("attitude_lost", 0))]
-    pick: Run | None = good[0] if good else (found[0] if found else None)
-    if pick is None or pick.log is None or pick.scenario is None:
-        return None
-    return cached_crb(results / pick.name, pick.log, pick.scenario, t_start), pick.name
+        if not usable(run) or run.log is None or run.scenario is None or run.diverged:
+            continue
+        if not metrics.compute(run.log, t_start)["attitude_lost"]:  # in the tables' window
+            return cached_crb(folder, run.log, run.scenario, t_start), name
+    return None
+
+
+def _bound_columns(crb: tuple[dict[str, float], str] | None) -> dict[str, Any]:
+    """A row's bound columns (NaN and no run where there is none)."""
+    return {"crb_mean_m": crb[0]["crb_mean_known"] if crb else math.nan,
+            "crb_rms_m": crb[0]["crb_rms_known"] if crb else math.nan,
+            "crb_track_m": crb[0]["track_floor_mean_known"] if crb else math.nan,
+            "crb_run": crb[1] if crb else ""}
 
 
 def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS,
@@ -193,11 +209,9 @@ def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS
     for cur in CURRENTS:
         for noisy in (False, True):
             case = McCase(trajectory, cur, noisy)
-            crb = case_crb(results, case, t_mc) if with_crb and noisy and math.isfinite(t_mc) else None
+            bounded = with_crb and noisy and math.isfinite(t_mc)
             head = {"trajectory": trajectory, "current": cur, "noise": "with" if noisy else "without"}
-            extra = {"crb_mean_m": crb[0]["crb_mean_known"] if crb else math.nan,
-                     "crb_rms_m": crb[0]["crb_rms_known"] if crb else math.nan,
-                     "crb_run": crb[1] if crb else ""}
+            extra = _bound_columns(case_crb(results, case, t_mc) if bounded else None)
             p_avg, p_rms = PAPER[(trajectory, cur, noisy)]
             rows.append(head | {"row": "paper", "variant": "", "scenario": "Long et al. (2021)",
                                 "status": RowStatus.PAPER, "paper_average_m": p_avg, "paper_rms_m": p_rms}
@@ -213,8 +227,10 @@ def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS
                     # the group's own name in a stem (pid_spiral_none) is no variant
                     variant = "_".join(t for t in variant.split("_") if t and t != g.name)
                     label = g.label + (f" ({variant})" if variant else "")
+                    bounds = (_bound_columns(case_crb(results, case, t_mc, variant) if bounded else None)
+                              if variant else extra)
                     base = head | {"row": label, "variant": variant,
-                                   "scenario": f"{g.folder}/{stem}.yaml".removeprefix("./")} | extra
+                                   "scenario": f"{g.folder}/{stem}.yaml".removeprefix("./")} | bounds
                     df = found[g.name].get(stem)
                     rows.append(base | (row_stats(df) if df is not None else missing_row(g)))
     return pd.DataFrame(rows)
@@ -229,31 +245,38 @@ def _mean_ci(r: Any, m: str) -> str:
     return f"{fmt(mean, 3)}{ci}"
 
 
+def _bound_cell(noise: str, value: float) -> str:
+    if noise == "without":
+        return "–"
+    return fmt(value, 3) if math.isfinite(value) else "not computed"
+
+
 def mc_markdown(df: pd.DataFrame) -> str:
     t = df["t_start_s"].dropna().max() if "t_start_s" in df else math.nan
     w = f"t ≥ {t:g} s" if isinstance(t, float) and math.isfinite(t) else "window"
     header = ["case", "row", "seeds (kept / runs)", f"err_mean, {w}: mean [95 % CI]", "median",
               "worst (seed)", "err_mean, t ≥ 0: mean [95 % CI]", "diverged", "attitude lost",
-              f"CRB mean \\|p̂ - p\\|, {w}"]
+              f"CRB mean \\|p̂ - p\\|, {w}", f"tracking floor \\|p - p_d\\|, {w}"]
     rows, last = [], None
     tuples: Any = df.itertuples(index=False)
     for r in tuples:
         case = (r.current, r.noise)
         name = f"{CURRENT_LABEL[r.current]}, {r.noise} noise" if case != last else ""
         last = case
-        crb = fmt(r.crb_mean_m, 3) if r.noise == "with" and math.isfinite(r.crb_mean_m) else (
-            "–" if r.noise == "without" else "not computed")
+        crb = _bound_cell(r.noise, r.crb_mean_m)
+        floor = _bound_cell(r.noise, getattr(r, "crb_track_m", math.nan))
         status = RowStatus(r.status)
         if status is RowStatus.PAPER:
             rows.append([name, "paper (its average, whole run)", "–", "–", "–", "–",
-                         fmt(r.paper_average_m, 3), "–", "–", crb])
+                         fmt(r.paper_average_m, 3), "–", "–", crb, floor])
         elif status.missing:
-            rows.append([name, r.row, status_text(status, r.requires), "", "", "", "", "", "", crb])
+            rows.append([name, r.row, status_text(status, r.requires), "", "", "", "", "", "", crb,
+                         floor])
         else:
             n = r.err_mean_n if math.isfinite(r.err_mean_n) else 0
             worst = (f"{fmt(r.err_mean_worst, 3)} ({int(r.err_mean_worst_seed)})"
                      if math.isfinite(r.err_mean_worst) else "–")
             rows.append([name, r.row, f"{r.seeds} ({int(n)} / {int(r.runs)})", _mean_ci(r, "err_mean"),
                          fmt(r.err_mean_median, 3), worst, _mean_ci(r, "err_mean_all"),
-                         r.diverged, r.attitude_lost, crb])
-    return markdown_table(header, rows, "llllrrlrrr")
+                         r.diverged, r.attitude_lost, crb, floor])
+    return markdown_table(header, rows, "llllrrlrrrr")

@@ -1,4 +1,4 @@
-"""The estimation floor of a noisy config in ``rovtrack compare``: the ``crb`` column.
+"""The floors of a noisy config in ``rovtrack compare``: the ``crb`` and ``crb_track`` columns.
 
 For a config whose sensor has noise (any ``noise.F`` > 0), ``crb`` is the causal Cramer-Rao
 bound of :func:`rovtrack.study.crb.crb_series` (docs/ekf.md) along the true trajectory of
@@ -7,8 +7,10 @@ that ran), with the initial state unknown (``prior="unknown"``) and the current 
 scenario's ``current:`` models it (``current="unknown"``): its ``mean`` reading, ``E|e|``
 for ``e ~ N(0, P_pos)``, averaged over the window ``t >= metrics.t_start``. It is the mean
 position *estimation* error ``|p_hat - p|`` (``est_err_mean``) an efficient estimator
-attains, the number to set beside ``est_err_mean``; the tracking error ``err_mean`` is not
-bounded by it, but a controller acting on an estimate is hard pressed to track better.
+attains, the number to set beside ``est_err_mean``. ``crb_track`` is the same run's tracking
+floor (``track_mean`` of :func:`~rovtrack.study.crb.crb_series`): the one-step-ahead bound on
+``|p - p_d|``, which no causal controller acting at the control rate beats (the position at
+``k + 1`` is decided by data up to ``k``), the number to set beside ``err_mean``.
 
 One run rather than every seed: the bound hardly depends on the trajectory (docs/ekf.md:
 0.097-0.115 m over 20 seeds of the random-current spiral) and costs about 0.25 s per
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +31,14 @@ from rovtrack.experiment.compare.plan import ComparePlan, Entry, run_dir
 from rovtrack.sim.log import atomic_write, read_h5
 
 CACHE = "crb.json"
+
+
+@dataclass(frozen=True)
+class Floor:
+    """A config's two floors [m] (NaN where there is none)."""
+
+    crb: float = math.nan  #: estimation floor, beside est_err_mean
+    track: float = math.nan  #: tracking floor, beside err_mean
 
 
 def _pick(entry: Entry, out_dir: Path, statuses: dict[int, str]) -> tuple[int, str] | None:
@@ -40,13 +51,13 @@ def _pick(entry: Entry, out_dir: Path, statuses: dict[int, str]) -> tuple[int, s
     return None
 
 
-def crb_of(entry: Entry, out_dir: Path, statuses: dict[int, str]) -> float:
-    """The floor of ``entry`` (NaN if clean or no run has a log), cached."""
+def crb_of(entry: Entry, out_dir: Path, statuses: dict[int, str]) -> Floor:
+    """The floors of ``entry`` (NaN if clean or no run has a log), cached."""
     if not entry.noisy:
-        return math.nan
+        return Floor()
     picked = _pick(entry, out_dir, statuses)
     if picked is None:
-        return math.nan
+        return Floor()
     seed, key = picked
     point = next(p for p in entry.points if p.key == key)
     t_start = point.scenario.metrics.t_start
@@ -54,7 +65,7 @@ def crb_of(entry: Entry, out_dir: Path, statuses: dict[int, str]) -> float:
     try:
         c = json.loads(cache.read_text())
         if c["key"] == key and c["t_start"] == t_start:
-            return float(c["crb"])
+            return Floor(float(c["crb"]), float(c["crb_track"]))
     except (OSError, ValueError, KeyError, TypeError):
         pass
     from rovtrack.study.crb import crb_series
@@ -62,14 +73,16 @@ def crb_of(entry: Entry, out_dir: Path, statuses: dict[int, str]) -> float:
     log = read_h5(run_dir(out_dir, entry, seed) / "log.h5")
     s = crb_series(log, point.scenario, prior="unknown", current="unknown")
     w = s["t"] >= t_start - 1e-9
-    value = float(np.mean(s["mean"][w])) if w.any() else math.nan
+    wt = w & (np.arange(len(w)) > 0)
+    value = Floor(float(np.mean(s["mean"][w])) if w.any() else math.nan,
+                  float(np.mean(s["track_mean"][wt])) if wt.any() else math.nan)
     with atomic_write(cache) as tmp:
         tmp.write_text(json.dumps({"key": key, "seed": seed, "t_start": t_start,
-                                   "prior": "unknown", "current": "unknown", "crb": value},
-                                  indent=1))
+                                   "prior": "unknown", "current": "unknown", "crb": value.crb,
+                                   "crb_track": value.track}, indent=1))
     return value
 
 
-def floors(plan: ComparePlan, out_dir: Path, statuses: dict[str, dict[int, str]]) -> dict[str, float]:
-    """``label -> crb`` for every entry (NaN where there is none)."""
+def floors(plan: ComparePlan, out_dir: Path, statuses: dict[str, dict[int, str]]) -> dict[str, Floor]:
+    """``label -> floors`` for every entry (NaN where there is none)."""
     return {e.label: crb_of(e, out_dir, statuses.get(e.label, {})) for e in plan.entries}

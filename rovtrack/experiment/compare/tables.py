@@ -13,8 +13,9 @@
   ``errors`` and their seeds), the runs that diverged, lost their attitude or raised left
   out of the statistics and counted apart; then per config: ``step_time_median`` [s] (the
   median over its runs, diverged ones included, of each run's median control-step time:
-  sensor + estimator + controller + allocation, ``SimLog.step_time``), ``crb`` [m] (the
-  estimation floor of a noisy config, :mod:`.floor`; empty for a clean one) and ``file``.
+  sensor + estimator + controller + allocation, ``SimLog.step_time``), ``crb`` and
+  ``crb_track`` [m] (the estimation and tracking floors of a noisy config, :mod:`.floor`;
+  empty for a clean one) and ``file``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from typing import Any
 import pandas as pd
 
 from rovtrack.experiment import resume
+from rovtrack.experiment.compare.floor import Floor
 from rovtrack.experiment.compare.plan import ComparePlan, run_dir
 from rovtrack.experiment.compare.worker import RUN_FILE
 from rovtrack.experiment.sweep.tables import BOOTSTRAP_METHOD, N_RESAMPLES, summarise
@@ -56,7 +58,7 @@ def seed_table(plan: ComparePlan, out_dir: Path) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=[*cols, "wall_time"])
 
 
-def summary(plan: ComparePlan, table: pd.DataFrame, crb: dict[str, float]) -> pd.DataFrame:
+def summary(plan: ComparePlan, table: pd.DataFrame, crb: dict[str, Floor]) -> pd.DataFrame:
     """``compare.csv``: per config and metric (see the module's docstring)."""
     ran = table[table["status"].isin(["ok", "diverged", "error"])]
     s = summarise(ran, ["config", "seed"])
@@ -65,8 +67,9 @@ def summary(plan: ComparePlan, table: pd.DataFrame, crb: dict[str, float]) -> pd
     for e in plan.entries:
         mine = table[table["config"] == e.label]
         st = pd.to_numeric(mine["step_time_median"], errors="coerce").dropna()
+        fl = crb.get(e.label, Floor())
         extra = {"step_time_median": float(st.median()) if len(st) else math.nan,
-                 "crb": crb.get(e.label, math.nan), "file": str(e.path)}
+                 "crb": fl.crb, "crb_track": fl.track, "file": str(e.path)}
         part = s[s["config"] == e.label]
         for m in plan.metrics:
             r = part[part["metric"] == m]
@@ -76,7 +79,7 @@ def summary(plan: ComparePlan, table: pd.DataFrame, crb: dict[str, float]) -> pd
                 rows.append({"config": e.label, "metric": m, "n": 0,
                              "runs": int(len(mine)), "errors": int((mine["status"] == "error").sum()),
                              "diverged": 0, "attitude_lost": 0} | extra)
-    out = pd.DataFrame(rows, columns=[*s.columns, "step_time_median", "crb", "file"])
+    out = pd.DataFrame(rows, columns=[*s.columns, "step_time_median", "crb", "crb_track", "file"])
     out["worst_seed"] = out["worst_seed"].astype("Int64")
     return out
 
@@ -107,11 +110,13 @@ def markdown(plan: ComparePlan, s: pd.DataFrame, t_start: dict[str, float]) -> s
         f"nor raised; mean with its 95 % bootstrap CI ({BOOTSTRAP_METHOD}, {N_RESAMPLES} "
         "resamples). Metrics over t >= t_start [m]; step time: the median control step "
         "(sensor + estimator + controller + allocation); crb: the estimation floor of a noisy "
-        "scenario (mean-norm Cramer-Rao bound on |p_hat - p|, unknown start, docs/compare.md).",
+        "scenario (mean-norm Cramer-Rao bound on |p_hat - p|, unknown start, docs/compare.md); "
+        "tracking floor: its one-step-ahead form, the bound on |p - p_d| no causal controller "
+        "beats, beside err_mean.",
         "",
     ]
     head = ["config", "seeds", "diverged (seeds)", "attitude lost (seeds)", "errors",
-            "t_start [s]", "step time [ms]", "crb [m]"]
+            "t_start [s]", "step time [ms]", "crb [m]", "tracking floor [m]"]
     head += [f"{m} mean [95 % CI]" for m in plan.metrics]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for e in plan.entries:
@@ -120,7 +125,7 @@ def markdown(plan: ComparePlan, s: pd.DataFrame, t_start: dict[str, float]) -> s
         cells = [e.label, str(int(r["runs"])), _counted(r, "diverged"),
                  _counted(r, "attitude_lost"), str(int(r["errors"])),
                  _num(t_start.get(e.label)), _num(r["step_time_median"] * 1e3, 3),
-                 _num(r["crb"], 3)]
+                 _num(r["crb"], 3), _num(r["crb_track"], 3)]
         for m in plan.metrics:
             q = part.loc[m]
             ci = ("" if pd.isna(q["ci95_low"]) else
