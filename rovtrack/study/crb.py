@@ -248,6 +248,20 @@ def crb_series(
     }
 
 
+def window_means(series: dict[str, Array], t_start: float) -> dict[str, float]:
+    """A :func:`crb_series` averaged over ``t >= t_start``: ``mean`` and ``track_mean`` the mean
+    of the mean-norm proxies, ``rms`` and ``track_rms`` the root of the mean trace (NaN where the
+    window is empty); the tracking floor from ``k = 1`` (nothing decided the start)."""
+    w = series["t"] >= t_start - 1e-9
+    wt = w & (np.arange(len(w)) > 0)
+    out: dict[str, float] = {}
+    for key, sel in (("", w), ("track_", wt)):
+        any_ = bool(sel.any())
+        out[f"{key}mean"] = float(np.mean(series[f"{key}mean"][sel])) if any_ else math.nan
+        out[f"{key}rms"] = float(np.sqrt(np.mean(series[f"{key}rms"][sel] ** 2))) if any_ else math.nan
+    return out
+
+
 def crb_for_run(
     log: SimLog, scenario: Scenario, t_start: float = 30.0,
     current: Literal["unknown", "known"] = "unknown", P0: Array | None = None,
@@ -264,14 +278,11 @@ def crb_for_run(
     out: dict[str, float] = {"t_start": t_start}
     n = log.n
     w = log.t[:n] >= t_start - 1e-9
-    wt = w & (np.arange(n) > 0)
     for prior in ("unknown", "known"):
         s = crb_series(log, scenario, prior=prior, current=current, P0=P0)
-        out[f"crb_mean_{prior}"] = float(np.mean(s["mean"][w])) if w.any() else math.nan
-        out[f"crb_rms_{prior}"] = float(np.sqrt(np.mean(s["rms"][w] ** 2))) if w.any() else math.nan
-        out[f"track_floor_mean_{prior}"] = float(np.mean(s["track_mean"][wt])) if wt.any() else math.nan
-        out[f"track_floor_rms_{prior}"] = (float(np.sqrt(np.mean(s["track_rms"][wt] ** 2))) if wt.any()
-                                           else math.nan)
+        m = window_means(s, t_start)
+        out[f"crb_mean_{prior}"], out[f"crb_rms_{prior}"] = m["mean"], m["rms"]
+        out[f"track_floor_mean_{prior}"], out[f"track_floor_rms_{prior}"] = m["track_mean"], m["track_rms"]
     for key, other in (("est_err", log.x_hat[:n, :3]), ("track_err", log.ref[:n, :3])):
         e = np.linalg.norm(other - log.x[:n, :3], axis=1)[w]
         out[f"{key}_mean"] = float(np.mean(e)) if e.size else math.nan

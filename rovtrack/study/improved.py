@@ -73,12 +73,11 @@ def build_section(results: Path, out: Path, formats: tuple[str, ...], doc_link: 
         L.append(f"### {title}: paper, literal, honest, tuned, improved, ideal estimator\n")
         L.append(md[traj] + "\n")
         df = sec.tables[traj]
-        bound_runs = df.crb_run.fillna("") if "crb_run" in df else None
-        along = (df[((df.row == "paper") | (df.variant.fillna("") != "")) & (bound_runs != "")]
-                 if bound_runs is not None else df.iloc[:0])
+        along = (df[((df.row == "paper") | (df.variant != "")) & (df.crb_run != "")]
+                 if "crb_run" in df else df.iloc[:0])
         if len(along):
-            named = [f"{r.current} current" + (f" ({r.variant})" if isinstance(r.variant, str) and r.variant
-                                               else "") + f": `{r.crb_run}`" for r in along.itertuples()]
+            named = [f"{cur} current" + (f" ({var})" if var else "") + f": `{run}`"
+                     for cur, var, run in zip(along.current, along.variant, along.crb_run, strict=True)]
             L.append("Bounds along the run: " + "; ".join(named) + ".\n")
         csv = f"{MC_TABLES[traj]}.csv"
         L.append(f"CSV (every statistic, the seeds left out): [{csv}]({csv}).\n")
@@ -211,7 +210,7 @@ def difference(dfs: dict[str, pd.DataFrame], scenario: Scenario | None) -> str:
                 txt += f" beside an estimation floor (CRB) of {_span(crb)} m"
                 if kept.any():
                     txt += f", {_span(n.err_mean_mean / n.crb_mean_m)} times it"
-            floor = n.crb_track_m[n.crb_track_m.notna()] if "crb_track_m" in n else crb.iloc[:0]
+            floor = n.crb_track_m[n.crb_track_m.notna()]
             if len(floor) and kept.any():
                 txt += (f", and a tracking floor (the one-step-ahead bound no causal controller "
                         f"beats) of {_span(floor)} m, {_span(n.err_mean_mean / n.crb_track_m)} times it")

@@ -212,6 +212,7 @@ def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS
             bounded = with_crb and noisy and math.isfinite(t_mc)
             head = {"trajectory": trajectory, "current": cur, "noise": "with" if noisy else "without"}
             extra = _bound_columns(case_crb(results, case, t_mc) if bounded else None)
+            by_variant = {"": extra}  # a variant's own bound columns, computed once per case
             p_avg, p_rms = PAPER[(trajectory, cur, noisy)]
             rows.append(head | {"row": "paper", "variant": "", "scenario": "Long et al. (2021)",
                                 "status": RowStatus.PAPER, "paper_average_m": p_avg, "paper_rms_m": p_rms}
@@ -227,10 +228,12 @@ def mc_table(results: Path, trajectory: str, groups: Sequence[Group] = MC_GROUPS
                     # the group's own name in a stem (pid_spiral_none) is no variant
                     variant = "_".join(t for t in variant.split("_") if t and t != g.name)
                     label = g.label + (f" ({variant})" if variant else "")
-                    bounds = (_bound_columns(case_crb(results, case, t_mc, variant) if bounded else None)
-                              if variant else extra)
+                    if variant not in by_variant:
+                        by_variant[variant] = _bound_columns(
+                            case_crb(results, case, t_mc, variant) if bounded else None)
                     base = head | {"row": label, "variant": variant,
-                                   "scenario": f"{g.folder}/{stem}.yaml".removeprefix("./")} | bounds
+                                   "scenario": f"{g.folder}/{stem}.yaml".removeprefix("./")}
+                    base |= by_variant[variant]
                     df = found[g.name].get(stem)
                     rows.append(base | (row_stats(df) if df is not None else missing_row(g)))
     return pd.DataFrame(rows)
@@ -264,7 +267,7 @@ def mc_markdown(df: pd.DataFrame) -> str:
         name = f"{CURRENT_LABEL[r.current]}, {r.noise} noise" if case != last else ""
         last = case
         crb = _bound_cell(r.noise, r.crb_mean_m)
-        floor = _bound_cell(r.noise, getattr(r, "crb_track_m", math.nan))
+        floor = _bound_cell(r.noise, r.crb_track_m)
         status = RowStatus(r.status)
         if status is RowStatus.PAPER:
             rows.append([name, "paper (its average, whole run)", "–", "–", "–", "–",

@@ -25,8 +25,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from rovtrack.experiment.compare.plan import ComparePlan, Entry, run_dir
 from rovtrack.sim.log import atomic_write, read_h5
 
@@ -68,14 +66,11 @@ def crb_of(entry: Entry, out_dir: Path, statuses: dict[int, str]) -> Floor:
             return Floor(float(c["crb"]), float(c["crb_track"]))
     except (OSError, ValueError, KeyError, TypeError):
         pass
-    from rovtrack.study.crb import crb_series
+    from rovtrack.study.crb import crb_series, window_means
 
     log = read_h5(run_dir(out_dir, entry, seed) / "log.h5")
-    s = crb_series(log, point.scenario, prior="unknown", current="unknown")
-    w = s["t"] >= t_start - 1e-9
-    wt = w & (np.arange(len(w)) > 0)
-    value = Floor(float(np.mean(s["mean"][w])) if w.any() else math.nan,
-                  float(np.mean(s["track_mean"][wt])) if wt.any() else math.nan)
+    m = window_means(crb_series(log, point.scenario, prior="unknown", current="unknown"), t_start)
+    value = Floor(m["mean"], m["track_mean"])
     with atomic_write(cache) as tmp:
         tmp.write_text(json.dumps({"key": key, "seed": seed, "t_start": t_start,
                                    "prior": "unknown", "current": "unknown", "crb": value.crb,
