@@ -319,18 +319,25 @@ def compare_cmd(
         typer.Option(help="metric to table (repeatable; default: err_mean, err_rms, err_max, "
                      "est_err_mean)"),
     ] = None,
+    fail_above: Annotated[
+        float | None,
+        typer.Option(help="in the paired table, a run also fails when its first --metric is "
+                     "above this (e.g. 0.15 [m] for err_mean; default: only diverged, attitude "
+                     "lost or raised)"),
+    ] = None,
     quiet: Annotated[bool, typer.Option(help="no progress bar or table")] = False,
 ) -> None:
     """Run several configs over the same seeds (resumable) and table them side by side:
-    OUT/compare.csv (long), compare.md, compare_error.png/.pdf (docs/compare.md). Exit 1 if
-    a run raised (counted in its row; a re-run retries it)."""
+    OUT/compare.csv (long), compare.md, compare_error.png/.pdf, and each config against the
+    first seed by seed: paired.csv (docs/compare.md). Exit 1 if a run raised (counted in its
+    row; a re-run retries it)."""
     from rovtrack.experiment.compare.engine import run_compare
     from rovtrack.experiment.compare.plan import DEFAULT_METRICS, build_plan, parse_compare_seeds
 
     with interruptible():
         try:
             plan = build_plan(configs, parse_compare_seeds(seeds), set_ or [], t_start,
-                              metric or DEFAULT_METRICS)
+                              metric or DEFAULT_METRICS, fail_above=fail_above)
         except ConfigError as exc:
             raise fail_config(exc) from None
         labels = "_vs_".join(e.label for e in plan.entries)[:120]

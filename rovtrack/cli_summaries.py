@@ -156,6 +156,13 @@ def compare_summary(result: object) -> None:
         r = part.iloc[0]
         lines.append(f"{label}: {r['runs']} runs, {r['diverged']} diverged, "
                      f"{r['attitude_lost']} lost their attitude, {r['errors']} raised")
+    for _, r in result.paired.iterrows():
+        med = "–" if pd.isna(r["median_diff"]) else f"{r['median_diff']:.4g}"
+        lines.append(f"{r['config']} against {r['baseline']} on {r['seeds']} seeds: failing "
+                     f"{r['fail_baseline']} / {r['fail_config']}, fixed {r['fixed']}, broken "
+                     f"{r['broken']} (sign test p {r['sign_p']:.3g}); {r['metric']} lower on "
+                     f"{r['lower']} of {r['kept_both']}, median difference {med} (Wilcoxon p "
+                     f"{r['wilcoxon_p']:.3g})")
     console.print(t)
     for line in lines:
         console.print(line, highlight=False, markup=False)

@@ -171,12 +171,39 @@ def test_bad_seeds_exit_2(tmp_path, seeds):
     ([str(NOISY), "--metric", "err_nope"], "--metric"),
     ([str(NOISY), "--t-start", "1e4"], "metrics.t_start"),
     ([str(NOISY), str(NOISY)], "given twice"),
+    ([str(NOISY), "--fail-above", "nan"], "--fail-above"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, args, needle):
     out = tmp_path / "out"
     code, text = _compare(*args, "--seeds", "0:2", "--out", str(out))
     assert code == 2 and needle in text, text
     assert not out.exists()
+
+
+def test_paired_table_equals_a_direct_count(done):
+    """paired.csv: each config against the first, recounted from the per-seed metrics."""
+    out, _, text = done
+    p = pd.read_csv(out / "paired.csv").set_index("config")
+    assert p.index.tolist() == LABELS[1:] and set(p["baseline"]) == {LABELS[0]}
+    assert p["fail_above"].isna().all() and set(p["metric"]) == {"err_mean"}
+    base = _per_seed(out, LABELS[0]).set_index("seed")
+    for label in LABELS[1:]:
+        m = _per_seed(out, label).set_index("seed")
+        fa = (base["diverged"] == 1) | (base["attitude_lost"] == 1)
+        fb = (m["diverged"] == 1) | (m["attitude_lost"] == 1)
+        r = p.loc[label]
+        assert r["seeds"] == 3 and (r["fail_baseline"], r["fail_config"]) == (fa.sum(), fb.sum())
+        assert json.loads(r["fixed_seeds"]) == [s for s in SEEDS if fa[s] and not fb[s]]
+        assert json.loads(r["broken_seeds"]) == [s for s in SEEDS if fb[s] and not fa[s]]
+        kept = [s for s in SEEDS if not fa[s] and not fb[s]]
+        d = m.loc[kept, "err_mean"] - base.loc[kept, "err_mean"]
+        assert r["kept_both"] == len(kept) and r["lower"] == int((d < 0).sum())
+        if kept:
+            assert r["median_diff"] == pytest.approx(float(np.median(d)), rel=1e-12)
+    assert p.loc["diverging", "broken"] == 3 - p.loc["diverging", "fail_baseline"]
+    assert p.loc["diverging", "kept_both"] == 0 and math.isnan(p.loc["diverging", "wilcoxon_p"])
+    assert "## Paired against tuned_spiral_random" in (out / "compare.md").read_text()
+    assert "example_pd_spiral against tuned_spiral_random on 3 seeds" in " ".join(text.split())
 
 
 def test_labels_of_configs_with_one_name():

@@ -54,10 +54,11 @@ class FilterError:
         return Estimate(x, np.array(self._truth.current_body))
 
 
-def drawn_current(s: Any) -> Any:
-    """The inertial current (3) [m/s] the loop draws for this scenario and seed at t = 0 (the stream
-    of :func:`rovtrack.sim.loop.build`): zero without a current, the seed's draw for ``random``."""
-    current_ss, _ = np.random.SeedSequence(s.seed).spawn(2)
+def drawn_current(s: Any, seed: int | None = None) -> Any:
+    """The inertial current (3) [m/s] the loop draws for this scenario and seed (``s.seed``
+    unless given) at t = 0 (the stream of :func:`rovtrack.sim.loop.build`): zero without a
+    current, the seed's draw for ``random``."""
+    current_ss, _ = np.random.SeedSequence(s.seed if seed is None else seed).spawn(2)
     return s.current.series(1, s.sim.dt, np.random.default_rng(current_ss))[0, :3]
 
 

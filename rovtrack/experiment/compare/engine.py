@@ -9,7 +9,8 @@ Outputs in ``DIR``:
   every run whose ``run.json`` holds its key (the resolved scenario and the code version,
   :func:`~rovtrack.experiment.resume.run_key`, as sweeps and ``reproduce``) and whose
   outputs exist; a run that raised is retried.
-* ``runs.csv``, ``compare.csv``, ``compare.md`` (:mod:`.tables`), ``compare_error.png`` /
+* ``runs.csv``, ``compare.csv``, ``compare.md`` (:mod:`.tables`), with two configs or more
+  ``paired.csv`` and its section of ``compare.md`` (:mod:`.paired`), ``compare_error.png`` /
   ``.pdf`` (:mod:`.figures`), ``<label>/crb.json`` (:mod:`.floor`).
 
 An interrupt stops the workers (the runs recorded are kept, a re-run computes the rest) and
@@ -29,7 +30,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
 from rovtrack.experiment import resume
-from rovtrack.experiment.compare import floor, tables
+from rovtrack.experiment.compare import floor, paired, tables
 from rovtrack.experiment.compare.figures import plot_compare
 from rovtrack.experiment.compare.plan import ComparePlan, run_dir
 from rovtrack.experiment.compare.worker import RUN_FILE, SeedTask, is_done, run_seed
@@ -50,6 +51,7 @@ class CompareResult:
     n_error: int = 0
     runs: pd.DataFrame = field(default_factory=pd.DataFrame)
     summary: pd.DataFrame = field(default_factory=pd.DataFrame)
+    paired: pd.DataFrame = field(default_factory=pd.DataFrame)
     files: list[Path] = field(default_factory=list)
 
 
@@ -109,9 +111,15 @@ def _assemble(plan: ComparePlan, out: Path, result: CompareResult) -> None:
     result.runs, result.summary = runs, summary
     result.n_error = int((runs["status"] == "error").sum())
     files = [metrics.write_csv(runs, out / "runs.csv"), metrics.write_csv(summary, out / "compare.csv")]
+    labels = [e.label for e in plan.entries]
+    pairs = paired.table(runs, labels, plan.metrics[0], plan.fail_above)
+    result.paired = pairs
+    if len(labels) > 1:
+        files.append(metrics.write_csv(pairs, out / "paired.csv"))
     t_start = {e.label: e.points[0].scenario.metrics.t_start for e in plan.entries}
     with atomic_write(out / "compare.md") as tmp:
-        tmp.write_text(tables.markdown(plan, summary, t_start), encoding="utf-8")
+        text = tables.markdown(plan, summary, t_start) + "\n".join([*paired.markdown(pairs), ""])
+        tmp.write_text(text, encoding="utf-8")
     files.append(out / "compare.md")
     logs = []
     for e in plan.entries:

@@ -15,6 +15,7 @@ each of those becomes ``<parent folder>_<stem>``; a config given twice is an err
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -55,6 +56,8 @@ class ComparePlan:
     seeds: list[int]
     metrics: tuple[str, ...]
     code_version: str
+    #: a run also fails in the paired table (:mod:`.paired`) when its first metric exceeds this
+    fail_above: float | None = None
 
     @property
     def n_runs(self) -> int:
@@ -103,13 +106,15 @@ def _labels(paths: list[Path], names: list[str]) -> list[str]:
 def build_plan(
     configs: Sequence[str | Path], seeds: list[int], overrides: Sequence[str] = (),
     t_start: float | None = None, metric_names: Sequence[str] = DEFAULT_METRICS,
-    code: str | None = None,
+    code: str | None = None, fail_above: float | None = None,
 ) -> ComparePlan:
     """Load and validate every config with ``overrides`` (``--set``) and, if given,
     ``metrics.t_start = t_start``, for every seed; raises ConfigError (the first config with
-    a problem: its file and fields)."""
+    a problem: its file and fields; ``--fail-above`` if not finite)."""
     if not configs:
         raise ConfigError("CONFIG", ["give at least one scenario file"])
+    if fail_above is not None and not math.isfinite(fail_above):
+        raise ConfigError("--fail-above", [f"{fail_above!r}: must be a finite number"])
     names = check_metrics(metric_names)
     code = code if code is not None else code_version()
     sets = [*overrides, *([] if t_start is None else [f"metrics.t_start={t_start!r}"])]
@@ -120,4 +125,4 @@ def build_plan(
     for p, label, base in zip(paths, labels, bases, strict=True):
         sp = plan(base, {"seed": seeds}, None, str(p), code)
         entries.append(Entry(p, label, sp.points))
-    return ComparePlan(entries, seeds, names, code)
+    return ComparePlan(entries, seeds, names, code, fail_above)
