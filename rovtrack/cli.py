@@ -319,12 +319,8 @@ def compare_cmd(
         typer.Option(help="metric to table (repeatable; default: err_mean, err_rms, err_max, "
                      "est_err_mean)"),
     ] = None,
-    fail_above: Annotated[
-        float | None,
-        typer.Option(help="in the paired table, a run also fails when its first --metric is "
-                     "above this (e.g. 0.15 [m] for err_mean; default: only diverged, attitude "
-                     "lost or raised)"),
-    ] = None,
+    fail_above: Annotated[float | None, typer.Option(
+        help="paired table: a run also fails if its first --metric is above this (e.g. 0.15 [m])")] = None,
     quiet: Annotated[bool, typer.Option(help="no progress bar or table")] = False,
 ) -> None:
     """Run several configs over the same seeds (resumable) and table them side by side:

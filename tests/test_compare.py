@@ -222,3 +222,18 @@ def test_a_raising_run_is_an_error_record(tmp_path, monkeypatch):
     s = load_scenario(NOISY, ["sim.duration=6"])
     rec = worker.run_seed(worker.SeedTask("k", s, str(tmp_path / "r")))
     assert rec.status == "error" and "RuntimeError: boom" in rec.error
+
+
+def test_title_of_a_long_seed_list(tmp_path):
+    """A long list of seeds (tools/risky_seeds.py) is shown by its ends in compare.md's title."""
+    from rovtrack.experiment.compare import tables
+
+    seeds = list(range(0, 40, 2))
+    plan = build_plan([NOISY], seeds, code="t")
+    runs = tables.seed_table(plan, tmp_path)  # nothing ran: every seed missing
+    md = tables.markdown(plan, tables.summary(plan, runs, {}), {"tuned_spiral_random": 0.0})
+    assert md.splitlines()[0] == "# compare: 1 configs over 20 seeds (0, 2, 4, 6, 8, ..., 34, 36, 38)"
+    short = build_plan([NOISY], [1, 5, 9], code="t")
+    md = tables.markdown(short, tables.summary(short, tables.seed_table(short, tmp_path), {}),
+                         {"tuned_spiral_random": 0.0})
+    assert md.splitlines()[0] == "# compare: 1 configs over 3 seeds (1, 5, 9)"

@@ -102,8 +102,12 @@ def markdown(plan: ComparePlan, s: pd.DataFrame, t_start: dict[str, float]) -> s
     """``compare.md``: one wide table (a row per config: counts, step time, floor, the mean
     and 95 % CI of each metric), then per metric the median and the worst seed."""
     seeds = plan.seeds
-    span = (f"{seeds[0]}..{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1))
-            else ", ".join(map(str, seeds)))
+    if seeds == list(range(seeds[0], seeds[-1] + 1)):
+        span = f"{seeds[0]}..{seeds[-1]}"
+    elif len(seeds) > 12:  # a long list (e.g. tools/risky_seeds.py): its ends; runs.csv has all
+        span = f"{', '.join(map(str, seeds[:5]))}, ..., {', '.join(map(str, seeds[-3:]))}"
+    else:
+        span = ", ".join(map(str, seeds))
     lines = [
         f"# compare: {len(plan.entries)} configs over {len(seeds)} seeds ({span})", "",
         "Statistics over the seeds that neither diverged, lost their attitude (error > 1 rad) "
