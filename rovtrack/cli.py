@@ -320,7 +320,7 @@ def compare_cmd(
                      "est_err_mean)"),
     ] = None,
     fail_above: Annotated[float | None, typer.Option(
-        help="paired table: a run also fails if its first --metric is above this (e.g. 0.15 [m])")] = None,
+        help="paired table: a run also fails if its first --metric is above this (e.g. 0.15 m)")] = None,
     quiet: Annotated[bool, typer.Option(help="no progress bar or table")] = False,
 ) -> None:
     """Run several configs over the same seeds (resumable) and table them side by side:

@@ -237,3 +237,27 @@ def test_title_of_a_long_seed_list(tmp_path):
     md = tables.markdown(short, tables.summary(short, tables.seed_table(short, tmp_path), {}),
                          {"tuned_spiral_random": 0.0})
     assert md.splitlines()[0] == "# compare: 1 configs over 3 seeds (1, 5, 9)"
+
+
+def test_fail_above_reaches_the_paired_table(done, tmp_path):
+    """--fail-above on the same runs (a copy of the folder: nothing re-runs): a kept run above the
+    threshold fails; the threshold is recorded and stated in compare.md."""
+    import shutil
+
+    src, configs, _ = done
+    out = tmp_path / "out"
+    shutil.copytree(src, out)
+    base = _per_seed(out, LABELS[0]).set_index("seed")
+    thr = float(base["err_mean"].median())  # splits the baseline's three kept runs: one above it
+    code, text = _compare(*map(str, configs), *SHORT, "--out", str(out), "--fail-above", repr(thr))
+    assert code == 0 and "12 runs: 0 computed, 12 already done" in text, text
+    p = pd.read_csv(out / "paired.csv").set_index("config")
+    fa = (base["diverged"] == 1) | (base["attitude_lost"] == 1) | (base["err_mean"] > thr)
+    assert int(fa.sum()) == 1
+    assert (p["fail_above"] == thr).all() and (p["fail_baseline"] == 1).all()
+    for label in LABELS[1:]:
+        m = _per_seed(out, label).set_index("seed")
+        fb = (m["diverged"] == 1) | (m["attitude_lost"] == 1) | (m["err_mean"] > thr)
+        assert p.loc[label, "fail_config"] == int(fb.sum())
+        assert json.loads(p.loc[label, "fixed_seeds"]) == [s for s in SEEDS if fa[s] and not fb[s]]
+    assert f"or err_mean > {thr:g}" in (out / "compare.md").read_text()
