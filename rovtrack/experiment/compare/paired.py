@@ -61,13 +61,12 @@ class Paired:
     wilcoxon_p: float
 
 
-def fails(runs: pd.DataFrame, metric: str, fail_above: float | None) -> pd.Series:
-    """Whether each run fails: left out of the statistics (diverged, attitude lost, raised) or,
-    with ``fail_above``, ``metric`` above it (a NaN metric of a kept run is not above)."""
-    out = failure(runs) != ""
-    if fail_above is not None:
-        out |= pd.to_numeric(runs[metric], errors="coerce") > fail_above
-    return out
+def fails(runs: pd.DataFrame, left_out: np.ndarray, metric: str, fail_above: float | None) -> np.ndarray:
+    """Whether each run fails: ``left_out`` of the statistics (diverged, attitude lost, raised)
+    or, with ``fail_above``, ``metric`` above it (a NaN metric of a kept run is not above)."""
+    if fail_above is None:
+        return left_out
+    return left_out | (pd.to_numeric(runs[metric], errors="coerce") > fail_above).to_numpy()
 
 
 def sign_test(fixed: int, broken: int) -> float:
@@ -93,9 +92,10 @@ def pair(runs: pd.DataFrame, baseline: str, config: str, metric: str,
     b = ran[ran["config"] == config].set_index("seed")
     seeds = a.index.intersection(b.index).sort_values()
     a, b = a.loc[seeds], b.loc[seeds]
-    fa, fb = fails(a, metric, fail_above), fails(b, metric, fail_above)
-    fixed, broken = seeds[fa.to_numpy() & ~fb.to_numpy()], seeds[fb.to_numpy() & ~fa.to_numpy()]
-    kept = (failure(a) == "").to_numpy() & (failure(b) == "").to_numpy()
+    out_a, out_b = (failure(a) != "").to_numpy(), (failure(b) != "").to_numpy()
+    fa, fb = fails(a, out_a, metric, fail_above), fails(b, out_b, metric, fail_above)
+    fixed, broken = seeds[fa & ~fb], seeds[fb & ~fa]
+    kept = ~out_a & ~out_b
     va = pd.to_numeric(a[metric], errors="coerce").to_numpy(dtype=float)[kept]
     vb = pd.to_numeric(b[metric], errors="coerce").to_numpy(dtype=float)[kept]
     finite = np.isfinite(va) & np.isfinite(vb)
