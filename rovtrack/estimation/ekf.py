@@ -13,7 +13,7 @@ tau_{k-1})``)::
               v_c(k|k-1) = m + a (v_c(k-1|k-1) - m)       (a = 1, m = 0: random walk)
               P(k|k-1)  = F P F^T + Q,   F = [[A, E], [0, a I_3]]     A = df/dx, E = df/dv_c
     update    nu = y_k - H z(k|k-1)      (H = [I_6, 0]; angle components wrapped to [-pi, pi))
-              S  = H P H^T + R,  K = P H^T S^-1   (one 6x6 Cholesky solve, LAPACK dposv)
+              S  = H P H^T + R,  K = P H^T S^-1   (one 6x6 Cholesky solve)
               z(k|k) = z(k|k-1) + K nu
               P(k|k) = (I - K H) P (I - K H)^T + K R K^T                 (Joseph form)
 
@@ -39,9 +39,9 @@ from typing import Annotated, Literal, Protocol
 
 import numpy as np
 from pydantic import BaseModel, Field
-from scipy.linalg.lapack import dposv
 
 from rovtrack._types import STRICT, Array, NonNegVec3, NonNegVec6, PosVec6, Vec3, _broadcast, arr
+from rovtrack.estimation import kalman
 from rovtrack.estimation.base import Estimate
 from rovtrack.model.exact import ExactModel
 from rovtrack.model.setup import Setup
@@ -51,7 +51,6 @@ PosVec15 = Annotated[list[_Pos], _broadcast(15), Field(min_length=15, max_length
 
 #: pose (0.01 m, 0.01 rad), velocity (0.01 m/s, 0.01 rad/s), current (0.3 m/s) standard deviations
 _P0_DEFAULT = [1e-4] * 6 + [1e-4] * 6 + [0.09] * 3
-_TWO_PI = 2.0 * math.pi
 
 
 class EkfConfig(BaseModel):
@@ -166,68 +165,31 @@ class Ekf:
         self.model = model
         self.R = np.array(R, dtype=np.float64)
         self.Q = np.diag(np.asarray(Q, dtype=np.float64))
+        self._q = np.array(Q, dtype=np.float64)  # its diagonal, for the kernel
         self.a_c = np.array(a_c, dtype=np.float64)
         self.m_c = np.array(m_c, dtype=np.float64)
         self.z = np.array(z0, dtype=np.float64)
         self.P = np.array(P0, dtype=np.float64)
         n = 15
-        self._F = np.zeros((n, n))
-        self._F[12:, 12:] = np.diag(self.a_c)
         self._T = np.zeros((n, n))  # scratch n x n
         self._IKH = np.zeros((n, n))
-        self._S = np.zeros((6, 6), order="F")
-        self._b = np.zeros((6, n + 1), order="F")  # [H P | nu] -> [K^T | S^-1 nu]
+        self._Kt = np.zeros((6, n))
+        self._Lc = np.zeros((6, 6))
         self._innov = np.zeros(6)
-        self._KR = np.zeros((n, 6))
-        self._eye = np.eye(n)
-        self._c = np.zeros(3)
-        self._dz = np.zeros(n)
+        self._sn = np.zeros(6)
         self.nis = math.nan
 
     def predict(self, tau: Array) -> None:
         """``z(k|k-1)``, ``P(k|k-1)`` from ``z(k-1|k-1)``, ``P(k-1|k-1)`` and ``tau_{k-1}``."""
-        z, P, F, T = self.z, self.P, self._F, self._T
+        z = self.z
         xn, A, _, E = self.model.step(z[:12], tau, z[12:])
-        F[:12, :12] = A
-        F[:12, 12:] = E
-        z[:12] = xn
-        c = np.subtract(z[12:], self.m_c, out=self._c)
-        c *= self.a_c
-        np.add(c, self.m_c, out=z[12:])
-        np.matmul(F, P, out=T)
-        np.matmul(T, F.T, out=P)
-        P += self.Q
+        kalman.predict(z, xn, self.P, A, E, self.a_c, self.m_c, self._q, self._T)  # F P F^T + Q
 
     def update(self, y: Array) -> float:
         """``z(k|k)``, ``P(k|k)`` (Joseph form) from the prediction and ``y(k)``; returns the NIS."""
-        z, P, b, S = self.z, self.P, self._b, self._S
-        innov = np.subtract(y, z[:6], out=self._innov)
-        for i in (3, 4, 5):  # angle innovations wrapped to [-pi, pi)
-            innov[i] = (innov[i] + math.pi) % _TWO_PI - math.pi
-        S[...] = P[:6, :6]
-        S.flat[::7] += self.R
-        b[:, :15] = P[:6, :]
-        b[:, 15] = innov
-        _, sol, info = dposv(S, b, overwrite_a=True, overwrite_b=True)
-        if info != 0:  # S not positive definite: P is no longer a covariance (non-finite)
-            z[:] = math.nan
-            self.nis = math.nan
-            return self.nis
-        Kt = sol[:, :15]  # K^T = S^-1 H P (6 x 15)
-        nis = float(innov @ sol[:, 15])
-        z += np.dot(innov, Kt, out=self._dz)
-        IKH = self._IKH
-        IKH[...] = self._eye
-        IKH[:, :6] -= Kt.T
-        T = self._T
-        np.matmul(IKH, P, out=T)
-        np.matmul(T, IKH.T, out=P)
-        KR = np.multiply(Kt.T, self.R, out=self._KR)
-        P += np.matmul(KR, Kt, out=T)
-        np.add(P, P.T, out=T)  # symmetric to round-off, kept exactly symmetric
-        np.multiply(T, 0.5, out=P)
-        self.nis = nis
-        return nis
+        self.nis = kalman.joseph_update(self.z, self.P, np.asarray(y, dtype=np.float64), self.R,
+                                        self._innov, self._Kt, self._Lc, self._sn, self._T, self._IKH)
+        return self.nis
 
     def step(self, y: Array, tau: Array) -> float:
         """Predict with ``tau_{k-1}``, update with ``y(k)``; returns the NIS."""

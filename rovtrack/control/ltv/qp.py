@@ -42,6 +42,7 @@ import piqp
 from scipy.linalg.lapack import dposv
 
 from rovtrack._types import Array, arr
+from rovtrack.control.ltv.condense import free_response, sensitivities
 from rovtrack.control.ltv.config import LtvMpcConfig, Terminal
 from rovtrack.control.mpc.common import QP_FAILED, QP_MAX_ITER, QP_SOLVED
 
@@ -76,10 +77,8 @@ class LtvQp:
         self._use_rt = bool(np.any(rt > 0))
         L = np.kron(np.tril(np.ones((N, N))), np.eye(6))  # tau_i - tau(k-1) = (L H)_i
         self._Pconst = np.diag(self._rh) + L.T @ (self._rt[:, None] * L)
-        self._L = L
         # buffers (the blocks above the diagonal of G stay zero)
         self._G = np.zeros((n12, n6))
-        self._G4 = self._G.reshape(N, 12, N, 6)
         self.Theta = np.zeros((n12, n6))
         self._Pc = np.zeros((n6, n6))  # C-ordered and symmetric: its transpose is piqp's F-order P
         self._P = self._Pc.T
@@ -118,25 +117,14 @@ class LtvQp:
         (N, 12)``, ``taubar (N, 6)`` the nominal forces, ``ff (N + 1, 6)`` the feed-forward
         ``ff_{-1} .. ff_{N-1}``; the terminal weight is :meth:`set_terminal`'s."""
         N = self.N
-        # G_{i,l} = dx_{i+1}/dtau_l = A_i G_{i-1,l} (l < i), G_{i,i} = B_i; Theta = G L
-        G, G4, T = self._G, self._G4, self.Theta
-        G4[0, :, 0, :] = B[0]
-        for i in range(1, N):
-            r0, r1 = 12 * (i - 1), 12 * i
-            np.matmul(A[i], G[r0:r1, : 6 * i], out=G[r1 : r1 + 12, : 6 * i])
-            G4[i, :, i, :] = B[i]
-        np.matmul(G, self._L, out=T)
-        # free response: wrap(xbar - x_ref) + G c, c_i = tau_prev - taubar_i
+        # G_{i,l} = dx_{i+1}/dtau_l = A_i G_{i-1,l} (l < i), G_{i,i} = B_i; Theta = G L;
+        # free response e = wrap(xbar - x_ref) + G c, c_i = tau_prev - taubar_i; the weighted
+        # stage rows Tw, ew (compiled: condense.py)
+        G, T, e, ns, Tw, ew = self._G, self.Theta, self.e_free, self._ns, self._Tw, self._ew
+        sensitivities(A, B, G, T)
         c = np.subtract(tau_prev, taubar, out=self._dc)
-        np.matmul(G, c.reshape(-1), out=self.w)
-        e = np.subtract(X, x_ref, out=self.e_free)
-        e[:, 3:6] = (e[:, 3:6] + _PI) % _2PI - _PI
-        e += self.w.reshape(N, 12)
-        ev = e.reshape(-1)
+        free_response(G, T, c, X, x_ref, self._sw, ns, self.w, e, Tw, ew)
         # P = Tw^T Tw + R_h + L^T R_tau L, q = Tw^T ew - R_h dff + L^T R_tau (tau_prev - ff)
-        ns, Tw, ew = self._ns, self._Tw, self._ew
-        np.multiply(self._sw[:, None], T[:ns], out=Tw[:ns])
-        np.multiply(self._sw, ev[:ns], out=ew[:ns])
         if self.riccati:
             LcT = self._LcT
             if LcT is None:

@@ -1,0 +1,144 @@
+"""Compiled (numba) kernels of the EKF's covariance algebra (:class:`~rovtrack.estimation.ekf.Ekf`).
+
+On 15 states each step is a few thousand multiply-adds; as numpy calls (~20 per step) it was
+mostly call overhead. The algebra is the textbook one (docs/ekf.md), written out:
+
+* :func:`predict`: the state from the model's step and the current's transition,
+  ``P <- F P F^T + Q`` with ``F = [[A, E], [0, diag(a_c)]]`` (``A = dx+/dx`` 12x12,
+  ``E = dx+/dv_c`` 12x3) and ``Q`` diagonal;
+* :func:`joseph_update`: with ``H = [I_6, 0]``, ``nu = y - z[:6]`` (angles wrapped to [-pi,
+  pi)), ``S = P[:6, :6] + diag(R)`` by its Cholesky factor, ``K^T = S^-1 H P``, ``z <- z + K
+  nu``, ``P <- (I - K H) P (I - K H)^T + K R K^T`` (Joseph form), then symmetrised.
+
+The tests hold both against the numpy expressions of the same formulas and against a
+textbook linear Kalman filter (tests/test_ekf.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from rovtrack._types import Array
+
+_PI, _2PI = math.pi, 2.0 * math.pi
+
+
+@numba.njit(cache=True, nogil=True)
+def predict(
+    z: Array, xn: Array, P: Array, A: Array, E: Array, a_c: Array, m_c: Array, Q: Array, T: Array,
+) -> None:
+    """The prediction in place: ``z[:12] <- xn`` (the model's step), ``z[12:] <- m_c + a_c
+    (z[12:] - m_c)``, ``P <- F P F^T + diag(Q)`` (15x15; ``T`` 15x15 scratch)."""
+    n = 15
+    for i in range(12):
+        z[i] = xn[i]
+    for m in range(3):
+        z[12 + m] = m_c[m] + a_c[m] * (z[12 + m] - m_c[m])
+    for r in range(12):  # T = F P
+        for c in range(n):
+            s = 0.0
+            for k in range(12):
+                s += A[r, k] * P[k, c]
+            for m in range(3):
+                s += E[r, m] * P[12 + m, c]
+            T[r, c] = s
+    for m in range(3):
+        for c in range(n):
+            T[12 + m, c] = a_c[m] * P[12 + m, c]
+    for r in range(n):  # P = T F^T + Q
+        for c in range(12):
+            s = 0.0
+            for k in range(12):
+                s += T[r, k] * A[c, k]
+            for m in range(3):
+                s += T[r, 12 + m] * E[c, m]
+            P[r, c] = s
+        for m in range(3):
+            P[r, 12 + m] = T[r, 12 + m] * a_c[m]
+        P[r, r] += Q[r]
+
+
+@numba.njit(cache=True, nogil=True)
+def joseph_update(
+    z: Array, P: Array, y: Array, R: Array, nu: Array, Kt: Array, Lc: Array, sn: Array, T: Array,
+    IKH: Array,
+) -> float:
+    """The measurement update of ``z`` (15) and ``P`` (15x15) in place from ``y`` (6); returns
+    the NIS ``nu^T S^-1 nu``, or NaN (``z`` set to NaN, ``P`` untouched) if ``S`` is not
+    positive definite (``P`` is no longer a covariance). Scratch, written: ``nu`` (6, the
+    innovation), ``Kt`` (6x15, ``K^T``), ``Lc`` (6x6, the Cholesky factor of ``S``), ``sn``
+    (6, ``S^-1 nu``), ``T``, ``IKH`` (15x15)."""
+    n = 15
+    for i in range(6):
+        d = y[i] - z[i]
+        if i >= 3:
+            d = (d + _PI) % _2PI - _PI
+        nu[i] = d
+    # Cholesky S = L L^T (lower, in Lc)
+    for j in range(6):
+        s = P[j, j] + R[j]
+        for k in range(j):
+            s -= Lc[j, k] * Lc[j, k]
+        if not s > 0.0:
+            z[:] = math.nan
+            return math.nan
+        d = math.sqrt(s)
+        Lc[j, j] = d
+        for i in range(j):
+            Lc[i, j] = 0.0
+        for i in range(j + 1, 6):
+            s = P[i, j]
+            for k in range(j):
+                s -= Lc[i, k] * Lc[j, k]
+            Lc[i, j] = s / d
+    # K^T = S^-1 P[:6, :] and S^-1 nu: forward then backward substitution, column by column
+    for c in range(n + 1):
+        for i in range(6):
+            s = P[i, c] if c < n else nu[i]
+            for k in range(i):
+                s -= Lc[i, k] * sn[k]
+            sn[i] = s / Lc[i, i]
+        for i in range(5, -1, -1):
+            s = sn[i]
+            for k in range(i + 1, 6):
+                s -= Lc[k, i] * sn[k]
+            sn[i] = s / Lc[i, i]
+        if c < n:
+            for i in range(6):
+                Kt[i, c] = sn[i]
+    nis = 0.0
+    for i in range(6):
+        nis += nu[i] * sn[i]
+    for r in range(n):
+        s = 0.0
+        for i in range(6):
+            s += Kt[i, r] * nu[i]
+        z[r] += s
+    for r in range(n):  # IKH = I - K H
+        for c in range(n):
+            IKH[r, c] = 0.0
+        IKH[r, r] = 1.0
+        for c in range(6):
+            IKH[r, c] -= Kt[c, r]
+    for r in range(n):  # T = IKH P
+        for c in range(n):
+            s = 0.0
+            for k in range(n):
+                s += IKH[r, k] * P[k, c]
+            T[r, c] = s
+    for r in range(n):  # P = T IKH^T + K R K^T
+        for c in range(n):
+            s = 0.0
+            for k in range(n):
+                s += T[r, k] * IKH[c, k]
+            for i in range(6):
+                s += Kt[i, r] * R[i] * Kt[i, c]
+            P[r, c] = s
+    for r in range(n):  # symmetric to round-off, kept exactly symmetric
+        for c in range(r + 1, n):
+            m = 0.5 * (P[r, c] + P[c, r])
+            P[r, c] = m
+            P[c, r] = m
+    return nis
