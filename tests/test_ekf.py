@@ -43,6 +43,13 @@ class LinearModel:
     def step(self, x: np.ndarray, tau: np.ndarray, v_c: np.ndarray) -> tuple[np.ndarray, ...]:
         return self.A @ x + self.B @ tau + self.E @ v_c[:3], self.A, self.B, self.E
 
+    def trajectory(self, x0: np.ndarray, taus: np.ndarray, v_cs: np.ndarray) -> tuple[np.ndarray, ...]:
+        X, x = np.zeros((len(taus), 12)), x0
+        for j in range(len(taus)):
+            X[j] = x = self.step(x, taus[j], v_cs[j])[0]
+        n = len(taus)
+        return X, np.broadcast_to(self.A, (n, 12, 12)), np.broadcast_to(self.E, (n, 12, 3))
+
 
 class TextbookKF:
     """The linear Kalman filter (predict, then ``K = P H^T (H P H^T + R)^-1``, ``P = (I - K H)

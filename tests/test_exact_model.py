@@ -78,3 +78,22 @@ def test_rollout_equals_repeated_steps(rng: np.random.Generator) -> None:
             np.testing.assert_array_equal(B[j], Bj)
             np.testing.assert_array_equal(X[j], xn)
             x = xn
+
+
+def test_trajectory_with_a_current_per_step_equals_repeated_steps(rng: np.random.Generator) -> None:
+    """The moving-horizon estimator's window: a current of its own at every step, and ``E``."""
+    model = RovModel(RovParams(), restoring=True)
+    em = ExactModel(model, 0.5, Integrator.rk4, 2, DynamicsForm.fossen)
+    x0 = _states(rng, 1)[0][0]
+    for N in (1, 19, 4):
+        taus = rng.normal(scale=300, size=(N, 6))
+        vcs = rng.normal(scale=0.3, size=(N, 3))
+        X, A, E = (np.array(v) for v in em.trajectory(x0, taus, vcs))
+        assert X.shape == (N, 12) and A.shape == (N, 12, 12) and E.shape == (N, 12, 3)
+        x = x0
+        for j in range(N):
+            xn, Aj, _, Ej = (np.array(v) for v in em.step(x, taus[j], vcs[j]))
+            np.testing.assert_array_equal(A[j], Aj)
+            np.testing.assert_array_equal(E[j], Ej)
+            np.testing.assert_array_equal(X[j], xn)
+            x = xn

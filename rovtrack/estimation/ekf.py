@@ -41,7 +41,7 @@ import numpy as np
 from pydantic import BaseModel, Field
 
 from rovtrack._types import STRICT, Array, NonNegVec3, NonNegVec6, PosVec6, Vec3, _broadcast, arr
-from rovtrack.estimation import kalman
+from rovtrack.estimation import kernels
 from rovtrack.estimation.base import Estimate
 from rovtrack.model.exact import ExactModel
 from rovtrack.model.setup import Setup
@@ -134,9 +134,15 @@ class EkfConfig(BaseModel):
 
 
 class StepModel(Protocol):
-    """What the filter needs of a model: one control period and its Jacobians."""
+    """What the filters need of a model: one control period and its Jacobians (the EKF), and
+    ``N`` of them in one call (the moving-horizon estimator's window)."""
 
     def step(self, x: Array, tau: Array, v_c: Array) -> tuple[Array, Array, Array, Array]: ...
+
+    def trajectory(self, x0: Array, taus: Array, v_cs: Array) -> tuple[Array, Array, Array]:
+        """``(X (N, 12), A (N, 12, 12), E (N, 12, 3))``: :meth:`step` ``N`` times from ``x0``
+        under ``taus (N, 6)`` and ``v_cs (N, 3)``, its states ``x_1..x_N`` and Jacobians."""
+        ...
 
 
 class Ekf:
@@ -183,11 +189,11 @@ class Ekf:
         """``z(k|k-1)``, ``P(k|k-1)`` from ``z(k-1|k-1)``, ``P(k-1|k-1)`` and ``tau_{k-1}``."""
         z = self.z
         xn, A, _, E = self.model.step(z[:12], tau, z[12:])
-        kalman.predict(z, xn, self.P, A, E, self.a_c, self.m_c, self._q, self._T)  # F P F^T + Q
+        kernels.predict(z, xn, self.P, A, E, self.a_c, self.m_c, self._q, self._T)  # F P F^T + Q
 
     def update(self, y: Array) -> float:
         """``z(k|k)``, ``P(k|k)`` (Joseph form) from the prediction and ``y(k)``; returns the NIS."""
-        self.nis = kalman.joseph_update(self.z, self.P, np.asarray(y, dtype=np.float64), self.R,
+        self.nis = kernels.joseph_update(self.z, self.P, np.asarray(y, dtype=np.float64), self.R,
                                         self._innov, self._Kt, self._Lc, self._sn, self._T, self._IKH)
         return self.nis
 

@@ -42,6 +42,7 @@ from pydantic import Field
 from scipy.linalg.lapack import dposv
 
 from rovtrack._types import Array, NonNegVec3, NonNegVec6
+from rovtrack.estimation import kernels
 from rovtrack.estimation.base import Estimate
 from rovtrack.estimation.ekf import EkfConfig, PosVec15, Prior, StepModel
 from rovtrack.model.setup import Setup
@@ -155,7 +156,8 @@ class Mhe:
         self._e = np.zeros(6 * (W + 1))
         self._r = np.zeros(6)
         self._ds = np.zeros(_N)
-        self._eye = np.eye(_N)
+        self._vcs = np.zeros((W + 1, 3))  # the current of each window step
+        self._X0, self._A0, self._E0 = np.zeros((0, 12)), np.zeros((0, 12, 12)), np.zeros((0, 12, 3))
 
     # -- the model -------------------------------------------------------------------------
     def _propagate(self, z: Array, tau: Array, out: Array) -> Array:
@@ -233,26 +235,17 @@ class Mhe:
         self.gn_step = self.cost = math.nan
 
     def _solve(self) -> None:
-        n, s, Rs = self.n, self.s, self._Rsqrt
-        Sens, Sn, H, g, zj, zp, ds = self._Sens, self._Sn, self._Hgn, self._g, self._zj, self._zp, self._ds
+        n, s = self.n, self.s
+        Sens, H, g, zj, zp, ds = self._Sens, self._Hgn, self._g, self._zj, self._zp, self._ds
         Jn, en = self._J[: 6 * n], self._e[: 6 * n]  # stacked R^-1/2 H S_j and R^-1/2 (y_j - H z_j)
+        vcs = self._vcs[:n]
         for _ in range(self.iterations):
-            zj[:] = s
-            Sens[...] = self._eye
-            for j in range(n):
-                rj = en[6 * j : 6 * j + 6]
-                if self._measured[j]:
-                    self._residual(self._y[j], zj, rj)
-                    rj *= Rs
-                    np.multiply(Sens[:6], Rs[:, None], out=Jn[6 * j : 6 * j + 6])
-                else:  # no y_j: no residual
-                    rj[:] = 0.0
-                    Jn[6 * j : 6 * j + 6] = 0.0
-                if j < n - 1:
-                    zp[:] = zj
-                    F = self._propagate(zp, self._tau[j], zj)
-                    np.matmul(F, Sens, out=Sn)
-                    Sens, Sn = Sn, Sens
+            # the window's rollout from s (compiled, one call) and its residuals (kernels.py)
+            kernels.current_sequence(s[12:], self.a_c, self.m_c, vcs)
+            X, A, E = (self.model.trajectory(s[:12], self._tau[: n - 1], vcs[: n - 1]) if n > 1
+                       else (self._X0, self._A0, self._E0))
+            kernels.window_residuals(s, X, vcs, A, E, self.a_c, self._y[:n], self._measured[:n],
+                                     self._Rsqrt, Jn, en, zj, Sens, self._Sn)
             # normal equations: H = P_bar^-1 + J^T J, g = P_bar^-1 (s - s_bar) - J^T e
             np.subtract(s, self.s_bar, out=zp)
             np.matmul(Jn.T, Jn, out=H)

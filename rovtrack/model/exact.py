@@ -239,6 +239,7 @@ class ExactModel:
         self._eval = self._bind(self._f, (self._x, self._tau, self._vc, self.p),
                                 (self._xn, self._A, self._B, self._E))
         self._rollouts: dict[int, tuple[Any, tuple[Array, ...], tuple[Array, ...]]] = {}
+        self._trajectories: dict[int, tuple[Any, tuple[Array, ...], tuple[Array, ...]]] = {}
 
     @staticmethod
     def _bind(fn: ca.Function, args: tuple[Array, ...], res: tuple[Array, ...]) -> Any:
@@ -282,3 +283,29 @@ class ExactModel:
         # column block j of A (12 x 12N, column-major) is stage j's 12x12 Jacobian
         return (X.T, A.T.reshape(N, 12, 12).transpose(0, 2, 1),
                 B.T.reshape(N, 6, 12).transpose(0, 2, 1))
+
+    def trajectory(self, x0: Array, taus: Array, v_cs: Array) -> tuple[Array, Array, Array]:
+        """``N`` steps from ``x0`` under ``taus (N, 6)`` with the current ``v_cs (N, 3)`` of
+        each step: states ``X (N, 12)`` at t_1..t_N and the stage Jacobians ``A (N, 12,
+        12)`` and ``E = dx+/dv_c (N, 12, 3)`` at t_0..t_{N-1} (views of the buffers). Stage j
+        is :meth:`step` at ``(x_j, taus[j], v_cs[j])`` to the bit (the same compiled
+        function, mapped)."""
+        N = len(taus)
+        entry = self._trajectories.get(N)
+        if entry is None:
+            roll = self._f.mapaccum("rov_trajectory", N, [0], [0])
+            p = _fortran(N_PARAMS, N)
+            p[...] = self.p[:, None]
+            args: tuple[Array, ...] = (np.zeros(12), _fortran(6, N), _fortran(3, N), p)
+            res: tuple[Array, ...] = (
+                _fortran(12, N), _fortran(12, 12 * N), _fortran(12, 6 * N), _fortran(12, 3 * N),
+            )
+            entry = self._trajectories[N] = (self._bind(roll, args, res), args, res)
+        (_, evaluate), args, res = entry
+        args[0][:] = x0
+        args[1][:] = taus.T
+        args[2][:] = v_cs.T
+        evaluate()
+        X, A, E = res[0], res[1], res[3]
+        return (X.T, A.T.reshape(N, 12, 12).transpose(0, 2, 1),
+                E.T.reshape(N, 3, 12).transpose(0, 2, 1))

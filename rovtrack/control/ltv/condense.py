@@ -24,7 +24,7 @@ _PI, _2PI = math.pi, 2.0 * math.pi
 
 
 @numba.njit(cache=True, nogil=True)
-def sensitivities(A: Array, B: Array, G: Array, Theta: Array) -> None:  # pragma: no cover - compiled
+def sensitivities(A: Array, B: Array, G: Array, Theta: Array) -> None:
     """``G`` and ``Theta`` (12N x 6N, written; the blocks above the diagonal stay as they are:
     zero) from the stage Jacobians ``A (N, 12, 12)``, ``B (N, 12, 6)``."""
     N = A.shape[0]
@@ -56,7 +56,7 @@ def sensitivities(A: Array, B: Array, G: Array, Theta: Array) -> None:  # pragma
 def free_response(
     G: Array, Theta: Array, c: Array, X: Array, x_ref: Array, sw: Array, ns: int,
     w: Array, e: Array, Tw: Array, ew: Array,
-) -> None:  # pragma: no cover - compiled
+) -> None:
     """``w = G c`` (12N), ``e = wrap(X - x_ref) + w`` (N, 12; angles 3:6 wrapped to [-pi,
     pi)), and the weighted rows ``Tw[:ns] = sw[:, None] * Theta[:ns]``, ``ew[:ns] = sw *
     e[:ns]`` (``c (N, 6)`` the offsets ``tau(k-1) - taubar_i``)."""
@@ -78,3 +78,33 @@ def free_response(
             for l in range(n6):
                 Tw[row, l] = sr * Theta[row, l]
 
+
+
+@numba.njit(cache=True, nogil=True)
+def attitude_rows(X: Array, w: Array, lim: float, gl: Array, gu: Array) -> None:
+    """The bounds of the attitude rows ``|phi|, |theta| <= lim`` on the linearised predictions
+    ``Theta[3:5 of each stage] H``: ``gl = -lim - xa``, ``gu = lim - xa`` (2N each, stage by
+    stage) with ``xa = wrap(X[:, 3:5] + w[3:5 of each stage])`` the free response's angles."""
+    for i in range(X.shape[0]):
+        for a in range(2):
+            xa = (X[i, 3 + a] + w[12 * i + 3 + a] + _PI) % _2PI - _PI
+            gl[2 * i + a] = -lim - xa
+            gu[2 * i + a] = lim - xa
+
+
+@numba.njit(cache=True, nogil=True)
+def within(H: Array, lo: Array, hi: Array, Theta: Array, gl: Array, gu: Array, n_att: int) -> bool:
+    """``lo <= H <= hi`` and, when ``n_att`` (2N) rows are set, ``gl <= Theta[3:5 of each
+    stage] H <= gu``: the box and the attitude rows of :func:`attitude_rows`."""
+    n = H.shape[0]
+    for l in range(n):
+        if not (lo[l] <= H[l] <= hi[l]):
+            return False
+    for r in range(n_att):
+        row = 12 * (r // 2) + 3 + r % 2
+        g = 0.0
+        for l in range(n):
+            g += Theta[row, l] * H[l]
+        if not (gl[r] <= g <= gu[r]):
+            return False
+    return True

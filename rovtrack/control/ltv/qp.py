@@ -42,7 +42,7 @@ import piqp
 from scipy.linalg.lapack import dposv
 
 from rovtrack._types import Array, arr
-from rovtrack.control.ltv.condense import free_response, sensitivities
+from rovtrack.control.ltv.condense import attitude_rows, free_response, sensitivities, within
 from rovtrack.control.ltv.config import LtvMpcConfig, Terminal
 from rovtrack.control.mpc.common import QP_FAILED, QP_MAX_ITER, QP_SOLVED
 
@@ -160,13 +160,10 @@ class LtvQp:
 
     def _rows(self, X: Array, tau_prev: Array) -> None:
         na = self._n_att
-        if na:
+        if na:  # the bound is on the wrapped roll and pitch
             lim = self._att
             assert lim is not None
-            xa = (X[:, 3:5] + self.w.reshape(self.N, 12)[:, 3:5]).reshape(-1)
-            xa = (xa + _PI) % _2PI - _PI  # the bound is on the wrapped roll and pitch
-            np.subtract(-lim, xa, out=self._gl[:na])
-            np.subtract(lim, xa, out=self._gu[:na])
+            attitude_rows(X, self.w, lim, self._gl, self._gu)
         if self._n_thr:
             fmax = self._fmax
             assert fmax is not None
@@ -176,13 +173,9 @@ class LtvQp:
 
     # --- solving ----------------------------------------------------------------------
     def _feasible(self, H: Array) -> bool:
-        if not ((H >= self._H_lo).all() and (H <= self._H_hi).all()):
+        na = self._n_att  # the box and the attitude rows of Theta (compiled: condense.py)
+        if not within(H, self._H_lo, self._H_hi, self.Theta, self._gl, self._gu, na):
             return False
-        na = self._n_att
-        if na:  # the attitude rows of Theta, read through a view (copied only for piqp)
-            ga = np.matmul(self._T_att, H).reshape(-1)
-            if not ((ga >= self._gl[:na]).all() and (ga <= self._gu[:na]).all()):
-                return False
         if self._n_thr:
             g = self._Gin[na:] @ H
             return bool((g >= self._gl[na:]).all() and (g <= self._gu[na:]).all())

@@ -1,17 +1,23 @@
-"""Compiled (numba) kernels of the EKF's covariance algebra (:class:`~rovtrack.estimation.ekf.Ekf`).
+"""Compiled (numba) kernels of the estimators' algebra: the EKF's predict and Joseph update
+(:class:`~rovtrack.estimation.ekf.Ekf`) and the moving-horizon estimator's window
+(:class:`~rovtrack.estimation.mhe.Mhe`).
 
-On 15 states each step is a few thousand multiply-adds; as numpy calls (~20 per step) it was
-mostly call overhead. The algebra is the textbook one (docs/ekf.md), written out:
+On 15 states each is a few thousand multiply-adds per step (the window's: per window step); as
+numpy calls (~20 per step, ~10 per window step) it was mostly call overhead. The algebra is
+the textbook one (docs/ekf.md, docs/mhe.md), written out:
 
 * :func:`predict`: the state from the model's step and the current's transition,
   ``P <- F P F^T + Q`` with ``F = [[A, E], [0, diag(a_c)]]`` (``A = dx+/dx`` 12x12,
   ``E = dx+/dv_c`` 12x3) and ``Q`` diagonal;
 * :func:`joseph_update`: with ``H = [I_6, 0]``, ``nu = y - z[:6]`` (angles wrapped to [-pi,
   pi)), ``S = P[:6, :6] + diag(R)`` by its Cholesky factor, ``K^T = S^-1 H P``, ``z <- z + K
-  nu``, ``P <- (I - K H) P (I - K H)^T + K R K^T`` (Joseph form), then symmetrised.
+  nu``, ``P <- (I - K H) P (I - K H)^T + K R K^T`` (Joseph form), then symmetrised;
+* :func:`current_sequence`: the current of each window step, ``v_{j+1} = m + a (v_j - m)``;
+* :func:`window_residuals`: along the window's rollout from ``s``, the whitened residuals
+  ``R^-1/2 (y_j - H z_j)`` and their Jacobians ``R^-1/2 H S_j``, ``S_{j+1} = F_j S_j``.
 
-The tests hold both against the numpy expressions of the same formulas and against a
-textbook linear Kalman filter (tests/test_ekf.py).
+The tests hold them against the numpy expressions of the same formulas and against a
+textbook linear Kalman filter (tests/test_ekf.py, tests/test_mhe.py).
 """
 
 from __future__ import annotations
@@ -142,3 +148,63 @@ def joseph_update(
             P[r, c] = m
             P[c, r] = m
     return nis
+
+
+@numba.njit(cache=True, nogil=True)
+def current_sequence(v0: Array, a_c: Array, m_c: Array, out: Array) -> None:
+    """``out[0] = v0``, ``out[j+1] = m_c + a_c (out[j] - m_c)`` (``out (n, 3)``)."""
+    for m in range(3):
+        v = v0[m]
+        for j in range(out.shape[0]):
+            out[j, m] = v
+            v = m_c[m] + a_c[m] * (v - m_c[m])
+
+
+@numba.njit(cache=True, nogil=True)
+def window_residuals(
+    s: Array, X: Array, vcs: Array, A: Array, E: Array, a_c: Array, y: Array, measured: Array,
+    Rs: Array, J: Array, e: Array, z: Array, S: Array, Sn: Array,
+) -> None:
+    """The window of ``n = len(y)`` steps from ``z_0 = s``: ``z_{j+1} = [X[j]; vcs[j+1]]``
+    (the rollout's states and currents), ``S_0 = I``, ``S_{j+1} = F_j S_j`` with ``F_j =
+    [[A_j, E_j], [0, diag(a_c)]]``; rows ``6j..6j+5`` of ``e`` (6n) and ``J`` (6n x 15) are
+    ``Rs * wrap(y_j - z_j[:6])`` and ``Rs[:, None] * S_j[:6]`` (zero where ``measured[j]`` is
+    False). Leaves ``z = z_{n-1}`` (15) and ``S = S_{n-1}`` (15x15); ``Sn`` is scratch."""
+    n = y.shape[0]
+    for r in range(15):
+        z[r] = s[r]
+        for c in range(15):
+            S[r, c] = 1.0 if r == c else 0.0
+    for j in range(n):
+        if measured[j]:
+            for i in range(6):
+                d = y[j, i] - z[i]
+                if i >= 3:
+                    d = (d + _PI) % _2PI - _PI
+                e[6 * j + i] = Rs[i] * d
+                for c in range(15):
+                    J[6 * j + i, c] = Rs[i] * S[i, c]
+        else:
+            for i in range(6):
+                e[6 * j + i] = 0.0
+                for c in range(15):
+                    J[6 * j + i, c] = 0.0
+        if j < n - 1:
+            for r in range(12):
+                z[r] = X[j, r]
+            for m in range(3):
+                z[12 + m] = vcs[j + 1, m]
+            for r in range(12):  # Sn = F_j S
+                for c in range(15):
+                    acc = 0.0
+                    for k in range(12):
+                        acc += A[j, r, k] * S[k, c]
+                    for m in range(3):
+                        acc += E[j, r, m] * S[12 + m, c]
+                    Sn[r, c] = acc
+            for m in range(3):
+                for c in range(15):
+                    Sn[12 + m, c] = a_c[m] * S[12 + m, c]
+            for r in range(15):
+                for c in range(15):
+                    S[r, c] = Sn[r, c]
