@@ -56,10 +56,12 @@ class FilterError:
 
 def drawn_current(s: Any, seed: int | None = None) -> Any:
     """The inertial current (3) [m/s] the loop draws for this scenario and seed (``s.seed``
-    unless given) at t = 0 (the stream of :func:`rovtrack.sim.loop.build`): zero without a
+    unless given) at t = 0 (the stream of :func:`rovtrack.sim.loop.random_streams`): zero without a
     current, the seed's draw for ``random``."""
-    current_ss, _ = np.random.SeedSequence(s.seed if seed is None else seed).spawn(2)
-    return s.current.series(1, s.sim.dt, np.random.default_rng(current_ss))[0, :3]
+    from rovtrack.sim.loop import random_streams
+
+    current_rng, _ = random_streams(s.seed if seed is None else seed)
+    return s.current.series(1, s.sim.dt, current_rng)[0, :3]
 
 
 def one_run(config: str, overrides: list[str], sigma: float, seed: int, tau_c: float,

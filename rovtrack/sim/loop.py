@@ -91,6 +91,14 @@ class ClosedLoop:
     ref: Array  # (n + preview + 1, 6) desired pose at t_0 .. t_{n+preview}
 
 
+def random_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The run's two independent random streams from ``seed``: the ocean current's and the
+    measurement noise's (:func:`build` draws both series from them; a tool that wants a seed's
+    current without simulating draws from the first)."""
+    current_ss, noise_ss = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(current_ss), np.random.default_rng(noise_ss)
+
+
 def build(
     scenario: Scenario, controller: Controller | None = None, estimator: Estimator | None = None
 ) -> ClosedLoop:
@@ -98,11 +106,10 @@ def build(
     ``scenario.seed``; ``controller``/``estimator`` replace the configured ones."""
     s = scenario
     n, dt = s.sim.n_steps, s.sim.dt
-    # separate, independent streams for the current and the measurement noise
-    current_ss, noise_ss = np.random.SeedSequence(s.seed).spawn(2)
-    drawn = s.current.series(n, dt, np.random.default_rng(current_ss))
+    current_rng, noise_rng = random_streams(s.seed)
+    drawn = s.current.series(n, dt, current_rng)
     sensor = Sensor(arr(s.noise.F))
-    noise = sensor.noise_series(n, np.random.default_rng(noise_ss))
+    noise = sensor.noise_series(n, noise_rng)
     # the truth integrates plant.vehicle (x vehicle_scale); the components believe vehicle
     model = RovModel(s.truth_vehicle, restoring=s.restoring_on)
     allocator = build_allocator(s.allocation, dt)
