@@ -209,6 +209,13 @@ def step_functions(
         return _step_functions(integrator, substeps) if fns is None else fns
 
 
+@functools.cache
+def _mapped(fn: ca.Function, name: str, N: int) -> ca.Function:
+    """``fn`` mapped over ``N`` stages, its first output fed back as its first input (CasADi
+    ``mapaccum``): built once per process and ``N`` (0.3-1 ms each), shared by every model."""
+    return fn.mapaccum(name, N, [0], [0])
+
+
 def _fortran(rows: int, cols: int) -> Array:
     """A zero ``(rows, cols)`` matrix in column-major order over one contiguous 1-D buffer
     (CasADi reads and writes the non-zeros column by column; its buffer binding wants a
@@ -266,7 +273,7 @@ class ExactModel:
         N = len(taus)
         entry = self._rollouts.get(N)
         if entry is None:
-            roll = self._f_xu.mapaccum("rov_rollout", N, [0], [0])
+            roll = _mapped(self._f_xu, "rov_rollout", N)
             p = _fortran(N_PARAMS, N)
             p[...] = self.p[:, None]
             args: tuple[Array, ...] = (np.zeros(12), _fortran(6, N), _fortran(3, N), p)
@@ -293,7 +300,7 @@ class ExactModel:
         N = len(taus)
         entry = self._trajectories.get(N)
         if entry is None:
-            roll = self._f.mapaccum("rov_trajectory", N, [0], [0])
+            roll = _mapped(self._f, "rov_trajectory", N)
             p = _fortran(N_PARAMS, N)
             p[...] = self.p[:, None]
             args: tuple[Array, ...] = (np.zeros(12), _fortran(6, N), _fortran(3, N), p)
