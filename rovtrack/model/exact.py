@@ -266,30 +266,42 @@ class ExactModel:
         self._eval[1]()
         return self._xn, self._A, self._B, self._E
 
+    def _mapped_eval(self, with_E: bool, x0: Array, taus: Array, v_cs: Array) -> tuple[Array, ...]:
+        """Evaluate ``N = len(taus)`` mapped steps (``step`` with ``E`` or ``step_xu``
+        without) from ``x0`` with ``v_cs (3, N)`` (or ``(3, 1)``: held); returns the result
+        buffers ``(X (12, N), A (12, 12N), B (12, 6N)[, E (12, 3N)])``, column-major, bound
+        once per ``N``."""
+        N = len(taus)
+        cache = self._trajectories if with_E else self._rollouts
+        entry = cache.get(N)
+        if entry is None:
+            fn = _mapped(self._f, "rov_trajectory", N) if with_E else _mapped(self._f_xu, "rov_rollout", N)
+            p = _fortran(N_PARAMS, N)
+            p[...] = self.p[:, None]
+            args: tuple[Array, ...] = (np.zeros(12), _fortran(6, N), _fortran(3, N), p)
+            res: tuple[Array, ...] = (_fortran(12, N), _fortran(12, 12 * N), _fortran(12, 6 * N),
+                                      *((_fortran(12, 3 * N),) if with_E else ()))
+            entry = cache[N] = (self._bind(fn, args, res), args, res)
+        (_, evaluate), args, res = entry
+        args[0][:] = x0
+        args[1][:] = taus.T
+        args[2][:] = v_cs
+        evaluate()
+        return res
+
+    @staticmethod
+    def _stages(J: Array, N: int, cols: int) -> Array:
+        """``(N, 12, cols)`` view of a ``12 x cols N`` column-major Jacobian buffer: column
+        block j is stage j's."""
+        return J.T.reshape(N, cols, 12).transpose(0, 2, 1)
+
     def rollout(self, x0: Array, taus: Array, v_c: Array) -> tuple[Array, Array, Array]:
         """``N`` steps from ``x0`` under ``taus (N, 6)`` with the current ``v_c`` held:
         states ``X (N, 12)`` at t_1..t_N and the stage Jacobians ``A (N, 12, 12)``,
         ``B (N, 12, 6)`` at the states t_0..t_{N-1} (views of the buffers)."""
         N = len(taus)
-        entry = self._rollouts.get(N)
-        if entry is None:
-            roll = _mapped(self._f_xu, "rov_rollout", N)
-            p = _fortran(N_PARAMS, N)
-            p[...] = self.p[:, None]
-            args: tuple[Array, ...] = (np.zeros(12), _fortran(6, N), _fortran(3, N), p)
-            res: tuple[Array, ...] = (
-                _fortran(12, N), _fortran(12, 12 * N), _fortran(12, 6 * N),
-            )
-            entry = self._rollouts[N] = (self._bind(roll, args, res), args, res)
-        (_, evaluate), args, res = entry
-        args[0][:] = x0
-        args[1][:] = taus.T
-        args[2][:] = np.asarray(v_c[:3])[:, None]
-        evaluate()
-        X, A, B = res[0], res[1], res[2]
-        # column block j of A (12 x 12N, column-major) is stage j's 12x12 Jacobian
-        return (X.T, A.T.reshape(N, 12, 12).transpose(0, 2, 1),
-                B.T.reshape(N, 6, 12).transpose(0, 2, 1))
+        X, A, B = self._mapped_eval(False, x0, taus, np.asarray(v_c[:3])[:, None])
+        return X.T, self._stages(A, N, 12), self._stages(B, N, 6)
 
     def trajectory(self, x0: Array, taus: Array, v_cs: Array) -> tuple[Array, Array, Array]:
         """``N`` steps from ``x0`` under ``taus (N, 6)`` with the current ``v_cs (N, 3)`` of
@@ -298,21 +310,5 @@ class ExactModel:
         is :meth:`step` at ``(x_j, taus[j], v_cs[j])`` to the bit (the same compiled
         function, mapped)."""
         N = len(taus)
-        entry = self._trajectories.get(N)
-        if entry is None:
-            roll = _mapped(self._f, "rov_trajectory", N)
-            p = _fortran(N_PARAMS, N)
-            p[...] = self.p[:, None]
-            args: tuple[Array, ...] = (np.zeros(12), _fortran(6, N), _fortran(3, N), p)
-            res: tuple[Array, ...] = (
-                _fortran(12, N), _fortran(12, 12 * N), _fortran(12, 6 * N), _fortran(12, 3 * N),
-            )
-            entry = self._trajectories[N] = (self._bind(roll, args, res), args, res)
-        (_, evaluate), args, res = entry
-        args[0][:] = x0
-        args[1][:] = taus.T
-        args[2][:] = v_cs.T
-        evaluate()
-        X, A, E = res[0], res[1], res[3]
-        return (X.T, A.T.reshape(N, 12, 12).transpose(0, 2, 1),
-                E.T.reshape(N, 3, 12).transpose(0, 2, 1))
+        X, A, _, E = self._mapped_eval(True, x0, taus, v_cs.T)
+        return X.T, self._stages(A, N, 12), self._stages(E, N, 3)
