@@ -9,7 +9,9 @@ Notation (:mod:`rovtrack.control.ltv.qp`): ``G_{i,l} = dx_{i+1}/dtau_l = A_i G_{
 ``l < i``, ``G_{i,i} = B_i``; ``Theta = G L`` with ``L`` the block cumulative sum, i.e.
 ``Theta_{i,l} = sum_{j=l}^{i} G_{i,j}`` (block lower triangular); the free response
 ``e = wrap(xbar - x_ref) + G c``; the weighted rows ``Tw = diag(sw) Theta``, ``ew = sw * e`` of
-the first ``ns`` rows.
+the first ``ns`` rows; the attitude rows (roll and pitch of each predicted stage) and the check
+of a candidate ``H`` against the box and those rows. Tested against the numpy expressions of the
+same formulas (tests/test_kernels.py); numba caches the compiled code beside this file.
 """
 
 from __future__ import annotations
