@@ -46,8 +46,6 @@ from rovtrack.control.ltv.condense import attitude_rows, free_response, sensitiv
 from rovtrack.control.ltv.config import LtvMpcConfig, Terminal
 from rovtrack.control.mpc.common import QP_FAILED, QP_MAX_ITER, QP_SOLVED
 
-_PI, _2PI = np.pi, 2.0 * np.pi
-
 
 class LtvQp:
     """Condensing and solving, on preallocated buffers (see the module docstring)."""
