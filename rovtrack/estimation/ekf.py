@@ -170,8 +170,7 @@ class Ekf:
     ) -> None:
         self.model = model
         self.R = np.array(R, dtype=np.float64)
-        self.Q = np.diag(np.asarray(Q, dtype=np.float64))
-        self._q = np.array(Q, dtype=np.float64)  # its diagonal, for the kernel
+        self.q = np.array(Q, dtype=np.float64)  # the diagonal of Q
         self.a_c = np.array(a_c, dtype=np.float64)
         self.m_c = np.array(m_c, dtype=np.float64)
         self.z = np.array(z0, dtype=np.float64)
@@ -185,11 +184,16 @@ class Ekf:
         self._sn = np.zeros(6)
         self.nis = math.nan
 
+    @property
+    def Q(self) -> Array:
+        """The process covariance per step (15x15, diagonal)."""
+        return np.diag(self.q)
+
     def predict(self, tau: Array) -> None:
         """``z(k|k-1)``, ``P(k|k-1)`` from ``z(k-1|k-1)``, ``P(k-1|k-1)`` and ``tau_{k-1}``."""
         z = self.z
         xn, A, _, E = self.model.step(z[:12], tau, z[12:])
-        kernels.predict(z, xn, self.P, A, E, self.a_c, self.m_c, self._q, self._T)  # F P F^T + Q
+        kernels.predict(z, xn, self.P, A, E, self.a_c, self.m_c, self.q, self._T)  # F P F^T + Q
 
     def update(self, y: Array) -> float:
         """``z(k|k)``, ``P(k|k)`` (Joseph form) from the prediction and ``y(k)``; returns the NIS."""

@@ -31,6 +31,14 @@ from rovtrack._types import Array
 _PI, _2PI = math.pi, 2.0 * math.pi
 
 
+@numba.njit(cache=True, inline="always")
+def _wrap(a: float) -> float:
+    """An angle to [-pi, pi): the scalar, compiled form of
+    :func:`rovtrack.model.kinematics.wrap_angle` (one per kernel module: numba's cache of a
+    kernel does not see a change to a helper in another file)."""
+    return (a + _PI) % _2PI - _PI
+
+
 @numba.njit(cache=True, nogil=True)
 def predict(
     z: Array, xn: Array, P: Array, A: Array, E: Array, a_c: Array, m_c: Array, Q: Array, T: Array,
@@ -80,7 +88,7 @@ def joseph_update(
     for i in range(6):
         d = y[i] - z[i]
         if i >= 3:
-            d = (d + _PI) % _2PI - _PI
+            d = _wrap(d)
         nu[i] = d
     # Cholesky S = L L^T (lower, in Lc)
     for j in range(6):
@@ -180,7 +188,7 @@ def window_residuals(
             for i in range(6):
                 d = y[j, i] - z[i]
                 if i >= 3:
-                    d = (d + _PI) % _2PI - _PI
+                    d = _wrap(d)
                 e[6 * j + i] = Rs[i] * d
                 for c in range(15):
                     J[6 * j + i, c] = Rs[i] * S[i, c]

@@ -25,6 +25,14 @@ from rovtrack._types import Array
 _PI, _2PI = math.pi, 2.0 * math.pi
 
 
+@numba.njit(cache=True, inline="always")
+def _wrap(a: float) -> float:
+    """An angle to [-pi, pi): the scalar, compiled form of
+    :func:`rovtrack.model.kinematics.wrap_angle` (one per kernel module: numba's cache of a
+    kernel does not see a change to a helper in another file)."""
+    return (a + _PI) % _2PI - _PI
+
+
 @numba.njit(cache=True, nogil=True)
 def sensitivities(A: Array, B: Array, G: Array, Theta: Array) -> None:
     """``G`` and ``Theta`` (12N x 6N, written; the blocks above the diagonal stay as they are:
@@ -72,7 +80,7 @@ def free_response(
         w[row] = s
         d = X[i, j] - x_ref[i, j]
         if 3 <= j < 6:
-            d = (d + _PI) % _2PI - _PI
+            d = _wrap(d)
         e[i, j] = d + s
         if row < ns:
             sr = sw[row]
@@ -89,7 +97,7 @@ def attitude_rows(X: Array, w: Array, lim: float, gl: Array, gu: Array) -> None:
     stage) with ``xa = wrap(X[:, 3:5] + w[3:5 of each stage])`` the free response's angles."""
     for i in range(X.shape[0]):
         for a in range(2):
-            xa = (X[i, 3 + a] + w[12 * i + 3 + a] + _PI) % _2PI - _PI
+            xa = _wrap(X[i, 3 + a] + w[12 * i + 3 + a])
             gl[2 * i + a] = -lim - xa
             gu[2 * i + a] = lim - xa
 
