@@ -25,11 +25,14 @@ with ``G(rho)`` the least ``J_e + 1/n_W sum_k E u_k^T diag(rho) u_k`` over causa
 linear-quadratic-Gaussian problem, solved by the Kalman filter (the CRB's own recursion) and
 the finite-horizon LQR of ``Q_k = [k in W] / n_W`` on the position and ``R = diag(rho) / n_W``
 (certainty equivalence). The dual ``g(rho) = G(rho) - (n-1)/n_W rho . c`` is concave with
-gradient ``1/n_W (sum_k E u_k^2 - (n-1) c)`` (the envelope theorem), maximised over ``rho >= 0`` by L-BFGS-B.
+gradient ``1/n_W (sum_k E u_k^2 - (n-1) c)`` (the envelope theorem), maximised over ``rho >= 0``
+by L-BFGS-B; any ``rho`` gives a valid, if weaker, bound (an unconverged maximisation too).
 ``sqrt(max g)`` bounds the RMS tracking error over the window on the linearised model, whatever
 the controller's structure (the bound is strict there; the linearisation is the approximation,
-as for the CRB). At the maximiser the LQG policy meets the constraints in mean square and its
-error is Gaussian: ``mean``, the window mean of ``E |N(0, P_pos)|`` of its position error
+as for the CRB: it covers controllers that stay near the nominal, attitude included; one that
+tilts the vehicle well away from the reference's attitude moves the linearisation). At the
+maximiser the LQG policy meets the constraints in mean square and its error is Gaussian:
+``mean``, the window mean of ``E |N(0, P_pos)|`` of its position error
 (:func:`~rovtrack.study.crb.gaussian_norm_mean`), is the proxy set beside a measured
 ``err_mean`` (like the CRB's ``mean``: not strict for every error distribution).
 
