@@ -170,7 +170,7 @@ def gaussian_norm_mean(cov: Array) -> float:
     return math.sqrt(top) * val / math.sqrt(4.0 * math.pi)
 
 
-def _current_model(scenario: Scenario, current: Literal["unknown", "known"], dt: float) -> dict[str, Any]:
+def current_model(scenario: Scenario, current: Literal["unknown", "known"], dt: float) -> dict[str, Any]:
     """How the current enters the bound: ``state`` (3 states or none), their transition
     ``a``, process variance ``q`` per step, prior information ``J``, or white ``sigma2`` on x."""
     c = scenario.current
@@ -209,7 +209,7 @@ def crb_series(
     n, dt = log.n, scenario.sim.dt
     em = ExactModel(RovModel(scenario.truth_vehicle, restoring=scenario.restoring_on), dt,
                     scenario.plant.integrator, scenario.plant.substeps, scenario.plant.dynamics)
-    cm = _current_model(scenario, current, dt)
+    cm = current_model(scenario, current, dt)
     nz = 15 if cm["state"] else 12
     F = np.zeros((max(n - 1, 0), nz, nz))
     Q = np.zeros((max(n - 1, 0), nz, nz))

@@ -12,7 +12,8 @@ tau_{k-1})`` of the nominal force::
     y_k      = [I_6 0] xi_k + v_k,     v_k ~ N(0, R),  R = diag(F^2)
 
 (``A, B, E`` the exact model's Jacobians, :class:`~rovtrack.model.exact.ExactModel`; the current
-an unknown constant with the prior of its distribution, or known; the start known to
+as the CRB models it (the random spiral's: an unknown constant with the prior of its
+distribution; ``Q`` its process noise where it has some), or known; the start known to
 ``P0_KNOWN`` as in :mod:`.crb`; ``tau(-1)`` known). A causal policy chooses ``u_k`` from
 ``y_0..y_k`` (the filter form). ``|h| <= h_max`` gives ``E u_{k,i}^2 <= c_i = (h_max,i +
 max_k |tau_k,i - tau_{k-1},i|)^2`` at every step. With the window ``W`` (``t >= t_start``,
@@ -61,7 +62,15 @@ from rovtrack._types import Array, arr
 from rovtrack.config.scenario import Scenario
 from rovtrack.model.exact import ExactModel
 from rovtrack.model.vehicle import RovModel
-from rovtrack.study.crb import P0_KNOWN, R_FLOOR, crb_covariances, gaussian_norm_mean, predicted_covariances
+from rovtrack.study.crb import (
+    P0_KNOWN,
+    R_FLOOR,
+    crb_covariances,
+    current_model,
+    gaussian_norm_mean,
+    predicted_covariances,
+)
+from rovtrack.study.sine_mode import reference_along
 
 #: prior information on the known previous force ``tau(-1)`` [1/N^2, 1/(N m)^2]
 TAU_KNOWN = 1.0 / R_FLOOR
@@ -73,7 +82,8 @@ class LinearRun:
     m)`` the transitions of steps ``0..n-2``, ``H (ny, nz)``, ``R (ny, ny)``, ``J0 (nz, nz)`` the
     prior information (diagonal, may be huge where a state is known), ``pos`` the indices of the
     tracked position in ``xi``, ``window (n)`` the steps whose error counts, ``c (m)`` the bound
-    on ``E u_{k,i}^2`` at every step."""
+    on ``E u_{k,i}^2`` at every step, ``Q (n-1, nz, nz)`` the process noise of each transition
+    (None: none)."""
 
     At: Array
     Bt: Array
@@ -83,6 +93,7 @@ class LinearRun:
     pos: tuple[int, ...]
     window: NDArray[np.bool_]
     c: Array
+    Q: Array | None = None
 
 
 @dataclass(frozen=True)
@@ -124,12 +135,10 @@ class _Filter:
     estimate's spread at the start, ``P_prior - P(0|0)``."""
 
     def __init__(self, run: LinearRun) -> None:
-        zero_q = np.zeros(run.At.shape[1:])
-        self.P = crb_covariances(run.At, zero_q, run.H, run.R, run.J0)
-        pred = predicted_covariances(run.At, zero_q, self.P)
-        self.M = pred[1:] - self.P[1:]
+        Q = np.zeros(run.At.shape[1:]) if run.Q is None else run.Q
+        self.P = crb_covariances(run.At, Q, run.H, run.R, run.J0)
+        self.M = predicted_covariances(run.At, Q, self.P)[1:] - self.P[1:]
         self.S0 = np.linalg.inv(run.J0) - self.P[0]
-        self.pred_pos = pred[:, list(run.pos)][:, :, list(run.pos)]
 
 
 def lqg(run: LinearRun, rho: Array, flt: _Filter | None = None) -> Lqg:
@@ -144,12 +153,13 @@ def lqg(run: LinearRun, rho: Array, flt: _Filter | None = None) -> Lqg:
     Q[pos, pos] = 1.0 / nw
     R = np.diag(np.asarray(rho, dtype=np.float64) / nw)
     L = np.zeros((n - 1, Bt.shape[2], nz))
+    Acl = np.zeros((n - 1, nz, nz))  # the closed loop A - B L of each step
     S = Q * run.window[n - 1]
     for k in range(n - 2, -1, -1):
         SB = S @ Bt[k]
         L[k] = np.linalg.solve(R + Bt[k].T @ SB, SB.T @ At[k])
-        Acl = At[k] - Bt[k] @ L[k]
-        S = Q * run.window[k] + At[k].T @ S @ Acl
+        Acl[k] = At[k] - Bt[k] @ L[k]
+        S = Q * run.window[k] + At[k].T @ S @ Acl[k]
         S = 0.5 * (S + S.T)
     Sig = flt.S0
     P_pos = np.empty((n, len(pos), len(pos)))
@@ -160,8 +170,7 @@ def lqg(run: LinearRun, rho: Array, flt: _Filter | None = None) -> Lqg:
             break
         LS = L[k] @ Sig
         u2 += np.einsum("ij,ij->i", LS, L[k])
-        Acl = At[k] - Bt[k] @ L[k]
-        Sig = Acl @ Sig @ Acl.T + flt.M[k]
+        Sig = Acl[k] @ Sig @ Acl[k].T + flt.M[k]
         Sig = 0.5 * (Sig + Sig.T)
     J_e = float(np.trace(P_pos[run.window], axis1=1, axis2=2).sum() / nw)
     rho = np.asarray(rho, dtype=np.float64)
@@ -207,8 +216,6 @@ def increment_floor(run: LinearRun, rho_free: float = 1e-9, max_iter: int = 200)
 def nominal(s: Scenario, v_c: Array) -> tuple[Array, Array]:
     """``(x_ref (n, 12), tau_ff (n, 6))``: the reference perfectly tracked with the inertial
     current ``v_c``, ``n = s.sim.n_steps`` (:func:`~rovtrack.study.sine_mode.reference_along`)."""
-    from rovtrack.study.sine_mode import reference_along
-
     t = np.arange(s.sim.n_steps, dtype=np.float64) * s.sim.dt
     return reference_along(s, t, v_c)
 
@@ -219,27 +226,33 @@ def linear_run(
 ) -> LinearRun:
     """The increment-form :class:`LinearRun` of scenario ``s`` along ``x (n, 12)`` with the
     forces ``tau (n, 6)`` (default :func:`nominal`) and the inertial current ``v_c`` (3):
-    the plant's own step linearised there, ``R = diag(F^2)``, the known start, the current an
-    unknown constant with prior ``1 / sigma^2`` of ``current.sigma`` when it is random (else
-    uninformative) or ``known``; ``h_max (6)`` the increment bound."""
+    the plant's own step linearised there, ``R = diag(F^2)``, the known start, the current as
+    the scenario models it (``unknown``: its states, transition, process noise and prior from
+    :func:`rovtrack.study.crb.current_model`, as the CRB's) or ``known``; ``h_max (6)`` the
+    increment bound."""
     vc = np.asarray(v_c, dtype=np.float64)
     if x is None or tau is None:
         x, tau = nominal(s, vc)
     n, dt = len(x), s.sim.dt
     em = ExactModel(RovModel(s.truth_vehicle, restoring=s.restoring_on), dt,
                     s.plant.integrator, s.plant.substeps, s.plant.dynamics)
-    nc = 3 if current == "unknown" else 0
+    cm = current_model(s, current, dt)
+    nc = 3 if cm["state"] else 0
     nz = 12 + nc + 6
     it = slice(12 + nc, nz)
     At = np.zeros((n - 1, nz, nz))
     Bt = np.zeros((n - 1, nz, 6))
+    Q = np.zeros((n - 1, nz, nz))
     for k in range(n - 1):
         _, A, B, E = em.step(x[k], tau[k], vc)
         At[k, :12, :12] = A
         At[k, :12, it] = B
         if nc:
             At[k, :12, 12:15] = E
-            At[k, 12:15, 12:15] = np.eye(3)
+            At[k, 12:15, 12:15] = np.diag(cm["a"])
+            Q[k, 12:15, 12:15] = np.diag(cm["q"])
+        elif cm["sigma2"] is not None:  # a white current: noise on x
+            Q[k, :12, :12] = (E * cm["sigma2"]) @ E.T
         At[k, it, it] = np.eye(6)
         Bt[k, :12] = B
         Bt[k, it] = np.eye(6)
@@ -249,11 +262,9 @@ def linear_run(
     J0 = np.zeros(nz)
     J0[:12] = 1.0 / P0_KNOWN
     if nc:
-        sigma = getattr(s.current, "sigma", None)
-        sig2 = np.broadcast_to(arr(sigma) ** 2 if sigma is not None else np.zeros(3), (3,))
-        J0[12:15] = np.where(sig2 > 0, 1.0 / np.where(sig2 > 0, sig2, 1.0), 1e-6)
+        J0[12:15] = cm["J"]
     J0[it] = TAU_KNOWN
     dtau = np.abs(np.diff(tau, axis=0)).max(axis=0) if n > 1 else np.zeros(6)
     c = (np.asarray(h_max, dtype=np.float64) + dtau) ** 2
     window = np.arange(n) * dt >= t_start - 1e-9
-    return LinearRun(At=At, Bt=Bt, H=H, R=R, J0=np.diag(J0), pos=(0, 1, 2), window=window, c=c)
+    return LinearRun(At=At, Bt=Bt, H=H, R=R, J0=np.diag(J0), pos=(0, 1, 2), window=window, c=c, Q=Q)

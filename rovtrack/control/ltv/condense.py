@@ -89,7 +89,6 @@ def free_response(
                 Tw[row, l] = sr * Theta[row, l]
 
 
-
 @numba.njit(cache=True, nogil=True)
 def attitude_rows(X: Array, w: Array, lim: float, gl: Array, gu: Array) -> None:
     """The bounds of the attitude rows ``|phi|, |theta| <= lim`` on the linearised predictions
